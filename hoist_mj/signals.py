@@ -1,0 +1,92 @@
+"""Named signals with units: the result object of every run.
+
+A :class:`SimResult` holds time series by name (1-D arrays, or ``(n, 4)``
+arrays for per-shoe signals), the unit of each, and a JSON-able ``meta``
+dict (configuration, events, summary).  It saves to NPZ (arrays, exact) plus
+a JSON side file, or to CSV (one column per scalar signal, ``name_i`` for
+shoe ``i``) for spreadsheets, and loads back from NPZ.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+@dataclass
+class SimResult:
+    signals: dict[str, np.ndarray]
+    units: dict[str, str]
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        missing = sorted(set(self.signals) - set(self.units))
+        if missing:
+            raise ValueError(f"signals without a unit: {missing}")
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        try:
+            return self.signals[name]
+        except KeyError:
+            raise KeyError(f"no signal {name!r}; have {sorted(self.signals)}") from None
+
+    def __contains__(self, name: str) -> bool:
+        return name in self.signals
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.signals["t"]
+
+    def save(self, path: str | Path) -> Path:
+        """Write ``<path>.npz`` (signals and units) and ``<path>.json`` (meta)."""
+        path = Path(path)
+        base = path.with_suffix("") if path.suffix in (".npz", ".json") else path
+        base.parent.mkdir(parents=True, exist_ok=True)
+        arrays = {f"signal:{k}": v for k, v in self.signals.items()}
+        arrays["units"] = np.array(json.dumps(self.units))
+        np.savez_compressed(base.with_suffix(".npz"), **arrays)
+        base.with_suffix(".json").write_text(json.dumps(self.meta, indent=2, default=_jsonable))
+        return base.with_suffix(".npz")
+
+    @classmethod
+    def load(cls, path: str | Path) -> "SimResult":
+        path = Path(path)
+        base = path.with_suffix("") if path.suffix in (".npz", ".json") else path
+        npz = base.with_suffix(".npz")
+        if not npz.is_file():
+            raise FileNotFoundError(f"result file not found: {npz}")
+        with np.load(npz) as data:
+            signals = {k.split(":", 1)[1]: data[k] for k in data.files if k.startswith("signal:")}
+            units = json.loads(str(data["units"]))
+        meta_path = base.with_suffix(".json")
+        meta = json.loads(meta_path.read_text()) if meta_path.is_file() else {}
+        return cls(signals, units, meta)
+
+    def to_csv(self, path: str | Path) -> Path:
+        """One column per scalar signal, header ``name [unit]``."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        cols, header = [], []
+        for name, values in self.signals.items():
+            values = np.asarray(values)
+            if values.ndim == 1:
+                cols.append(values)
+                header.append(f"{name} [{self.units[name]}]")
+            else:
+                for j in range(values.shape[1]):
+                    cols.append(values[:, j])
+                    header.append(f"{name}_{j + 1} [{self.units[name]}]")
+        np.savetxt(path, np.column_stack(cols), delimiter=",", header=",".join(header), comments="", fmt="%.10g")
+        return path
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")

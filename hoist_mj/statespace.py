@@ -1,0 +1,233 @@
+"""The paper's 6-DOF linear model of container and shoes (eqs 1-10).
+
+State ``X = [x_c, theta, x_1..x_4, xdot_c, thetadot, xdot_1..xdot_4]``,
+inputs ``U = [f_1..f_4]`` (damper forces, N) and guide excitation
+``W = [x_r1..x_r4, xdot_r1..xdot_r4]`` (m, m/s): ``Xdot = A X + B U + R W``.
+
+The matrices are assembled from the deflection map ``delta = S q``
+(paper-notes §2): buffer forces ``F = k_s delta + c_s deltadot + f`` act on the
+generalised coordinates as ``-S^T F`` (virtual work), and each roller adds
+``k_r (x_ri - x_i) + c_r (xdot_ri - xdot_i)`` to its shoe.  The tests check
+this against the scalar equations written out by hand.
+
+The time simulation is exact for its inputs: ``U`` held over each control
+period (zero-order hold, as a controller commands it) and ``W`` linear between
+samples (first-order hold, so the roller path over a step edge is not turned
+into a staircase).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from .guide import shoe_excitation, shoe_side_signs
+from .params import Config, HoistParams
+from .plant import SIGNAL_UNITS, PlantReadings
+from .signals import SimResult
+
+N_Q = 6  # generalised coordinates: x_c, theta, x_1..x_4
+N_X = 12
+STATE_NAMES = ("x_c", "theta", "x_1", "x_2", "x_3", "x_4",
+               "xdot_c", "thetadot", "xdot_1", "xdot_2", "xdot_3", "xdot_4")
+
+
+def deflection_matrix(params: HoistParams) -> np.ndarray:
+    """``S`` (4x6) with buffer deflections ``delta = S q``, + in compression."""
+    l1, l2 = params.l_h1, params.l_h2
+    return np.array([
+        [-1.0, l1, 1.0, 0.0, 0.0, 0.0],    # delta_1 = x_1 - (x_c - l1 theta)
+        [1.0, -l1, 0.0, -1.0, 0.0, 0.0],   # delta_2 = (x_c - l1 theta) - x_2
+        [-1.0, -l2, 0.0, 0.0, 1.0, 0.0],   # delta_3 = x_3 - (x_c + l2 theta)
+        [1.0, l2, 0.0, 0.0, 0.0, -1.0],    # delta_4 = (x_c + l2 theta) - x_4
+    ])
+
+
+def container_point_matrix(params: HoistParams) -> np.ndarray:
+    """``G`` (4x6): lateral position of the container at each shoe, ``a = G q``."""
+    l1, l2 = params.l_h1, params.l_h2
+    g = np.zeros((4, N_Q))
+    g[:, 0] = 1.0
+    g[:, 1] = [-l1, -l1, l2, l2]
+    return g
+
+
+def second_order(params: HoistParams) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``M qdd + C qd + K q = Bf f + Kr r + Cr rdot`` (mass, damping, stiffness, input maps)."""
+    S = deflection_matrix(params)
+    shoes = np.zeros((N_Q, 4))
+    shoes[2:, :] = np.eye(4)
+    M = np.diag([params.m, params.J] + [params.m_r] * 4)
+    K = params.k_s * S.T @ S + params.k_r * shoes @ shoes.T
+    C = params.c_s * S.T @ S + params.c_r * shoes @ shoes.T
+    return M, C, K, -S.T, shoes
+
+
+def state_space(params: HoistParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Eq 10: ``(A, B, R)`` of shapes 12x12, 12x4, 12x8."""
+    M, C, K, Bf, shoes = second_order(params)
+    Minv = np.diag(1.0 / np.diag(M))
+    A = np.zeros((N_X, N_X))
+    A[:N_Q, N_Q:] = np.eye(N_Q)
+    A[N_Q:, :N_Q] = -Minv @ K
+    A[N_Q:, N_Q:] = -Minv @ C
+    B = np.zeros((N_X, 4))
+    B[N_Q:, :] = Minv @ Bf
+    R = np.zeros((N_X, 8))
+    R[N_Q:, :4] = Minv @ shoes * params.k_r
+    R[N_Q:, 4:] = Minv @ shoes * params.c_r
+    return A, B, R
+
+
+@dataclass(frozen=True)
+class Mode:
+    frequency_hz: float  # undamped natural frequency
+    damping_ratio: float
+    shape: np.ndarray  # dominant coordinates (displacement part, normalised)
+
+    def describe(self) -> str:
+        top = np.argsort(-np.abs(self.shape))[:2]
+        names = ", ".join(STATE_NAMES[i] for i in top)
+        return f"{self.frequency_hz:8.3f} Hz  zeta = {self.damping_ratio:6.3f}  ({names})"
+
+
+def modal_summary(params: HoistParams) -> list[Mode]:
+    """Natural frequencies (Hz) and damping ratios of the 6 modes, ascending."""
+    A, _, _ = state_space(params)
+    eigvals, eigvecs = np.linalg.eig(A)
+    modes = []
+    for lam, vec in zip(eigvals, eigvecs.T):
+        if lam.imag < 0:
+            continue
+        wn = abs(lam)
+        zeta = -lam.real / wn if wn > 0 else 1.0
+        shape = np.abs(vec[:N_Q])
+        modes.append(Mode(wn / (2 * np.pi), float(zeta), shape / shape.max()))
+    # Overdamped modes come as two real eigenvalues; keep the slower one of each pair.
+    modes.sort(key=lambda md: md.frequency_hz)
+    return modes[:N_Q] if len(modes) >= N_Q else modes
+
+
+def discretize(A: np.ndarray, B: np.ndarray, R: np.ndarray, dt: float):
+    """Exact discretisation: U zero-order hold, W first-order hold.
+
+    Returns ``(Phi, Gu, Gw0, Gw1)`` with
+    ``x[k+1] = Phi x[k] + Gu u[k] + Gw0 w[k] + Gw1 w[k+1]``.
+    """
+    n, nu, nw = A.shape[0], B.shape[1], R.shape[1]
+    big = np.zeros((n + nu + 2 * nw,) * 2)
+    big[:n, :n] = A
+    big[:n, n:n + nu] = B
+    big[:n, n + nu:n + nu + nw] = R
+    big[n + nu:n + nu + nw, n + nu + nw:] = np.eye(nw) / dt  # w' = (w1 - w0)/dt
+    E = scipy.linalg.expm(big * dt)
+    Phi = E[:n, :n]
+    Gu = E[:n, n:n + nu]
+    Gw = E[:n, n + nu:n + nu + nw]     # response to w0 held
+    Gd = E[:n, n + nu + nw:]           # response to the ramp, per (w1 - w0)
+    return Phi, Gu, Gw - Gd, Gd
+
+
+class AnalyticPlant:
+    """The linear model as a plant the control loop can step (see ``plant.Plant``)."""
+
+    def __init__(self, config: Config):
+        self.config = config
+        hoist, _, scenario = config
+        self.A, self.B, self.R = state_space(hoist)
+        self.dt = scenario.control_period
+        self.Phi, self.Gu, self.Gw0, self.Gw1 = discretize(self.A, self.B, self.R, self.dt)
+        self.S = deflection_matrix(hoist)
+        self.G = container_point_matrix(hoist)
+        self.side_sign = shoe_side_signs()
+        # The excitation is known in advance: sample it once for the whole run.
+        t_all = np.arange(scenario.n_ticks + 2) * self.dt
+        x_r, xd_r = shoe_excitation(t_all, hoist, scenario)
+        self._W_all = np.hstack([x_r, xd_r])
+        self.reset()
+
+    def reset(self) -> None:
+        self.k = 0
+        self.x = np.zeros(N_X)
+        self.u = np.zeros(4)
+        self._w = self._excitation(0)
+
+    @property
+    def time(self) -> float:
+        return self.k * self.dt
+
+    def _excitation(self, k: int) -> np.ndarray:
+        if k < len(self._W_all):
+            return self._W_all[k]
+        x_r, xd_r = shoe_excitation(np.array([k * self.dt]), self.config.hoist, self.config.scenario)
+        return np.concatenate([x_r[0], xd_r[0]])
+
+    def guide_excitation(self) -> np.ndarray:
+        return self._w[:4].copy()
+
+    def set_damper_forces(self, forces: np.ndarray) -> None:
+        self.u = np.asarray(forces, dtype=float).reshape(4)
+
+    def advance(self) -> None:
+        w_next = self._excitation(self.k + 1)
+        self.x = self.Phi @ self.x + self.Gu @ self.u + self.Gw0 @ self._w + self.Gw1 @ w_next
+        self._w = w_next
+        self.k += 1
+        if not np.all(np.isfinite(self.x)):
+            raise FloatingPointError(f"analytic model diverged at t = {self.time:.4f} s (non-finite state)")
+
+    def read(self) -> PlantReadings:
+        hoist = self.config.hoist
+        q, qd = self.x[:N_Q], self.x[N_Q:]
+        xdot = self.A @ self.x + self.B @ self.u + self.R @ self._w
+        shoe_x, shoe_v = q[2:], qd[2:]
+        r, rd = self._w[:4], self._w[4:]
+        guide_push = hoist.k_r * (r - shoe_x) + hoist.c_r * (rd - shoe_v)
+        return PlantReadings(
+            t=self.time,
+            x_c=float(q[0]), theta=float(q[1]), v_c=float(qd[0]), omega=float(qd[1]),
+            acc=float(xdot[N_Q]),
+            shoe_x=shoe_x.copy(), shoe_v=shoe_v.copy(),
+            deflection=self.S @ q, deflection_rate=self.S @ qd,
+            container_v_at_shoe=self.G @ qd,
+            roller_force=hoist.preload + self.side_sign * guide_push,
+        )
+
+
+def simulate(config: Config, damper_forces=None) -> SimResult:
+    """Run the analytic model over the scenario.
+
+    Parameters
+    ----------
+    config : hoist, fault and scenario.
+    damper_forces : optional callback ``(readings: PlantReadings) -> forces (N, (4,))``
+        called once per control period; ``None`` means no damper force.
+
+    Returns
+    -------
+    SimResult with the signals of ``plant.SIGNAL_UNITS`` sampled every control period.
+    """
+    plant = AnalyticPlant(config)
+    n = config.scenario.n_ticks + 1
+    rec = {name: [] for name in ("t", "x_c", "theta", "v_c", "omega", "acc", "shoe_x", "shoe_v",
+                                 "deflection", "deflection_rate", "container_v_at_shoe",
+                                 "roller_force", "damper_force", "guide_x")}
+    for k in range(n):
+        r = plant.read()
+        u = np.zeros(4) if damper_forces is None else np.asarray(damper_forces(r), dtype=float)
+        plant.set_damper_forces(u)
+        # Acceleration depends on the force applied in this period (feedthrough).
+        r = plant.read() if damper_forces is not None else r
+        for name in rec:
+            if name == "damper_force":
+                rec[name].append(u)
+            elif name == "guide_x":
+                rec[name].append(plant.guide_excitation())
+            else:
+                rec[name].append(getattr(r, name))
+        if k < n - 1:
+            plant.advance()
+    signals = {k: np.asarray(v, dtype=float) for k, v in rec.items()}
+    return SimResult(signals, {k: SIGNAL_UNITS[k] for k in signals}, {"model": "analytic"})
