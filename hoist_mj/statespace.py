@@ -85,18 +85,28 @@ def state_space(params: HoistParams) -> tuple[np.ndarray, np.ndarray, np.ndarray
 class Mode:
     frequency_hz: float  # undamped natural frequency
     damping_ratio: float
-    shape: np.ndarray  # dominant coordinates (displacement part, normalised)
+    shape: np.ndarray  # |mode shape| over the 6 coordinates, normalised to max 1
+    energy_share: np.ndarray  # share of the modal kinetic energy per coordinate (sums to 1)
+
+    @property
+    def kind(self) -> str:
+        """'translation', 'pitch' or 'shoes': where most of the modal energy sits."""
+        e = self.energy_share
+        if e[0] >= max(e[1], e[2:].sum()):
+            return "translation"
+        if e[1] >= e[2:].sum():
+            return "pitch"
+        return "shoes"
 
     def describe(self) -> str:
-        top = np.argsort(-np.abs(self.shape))[:2]
-        names = ", ".join(STATE_NAMES[i] for i in top)
-        return f"{self.frequency_hz:8.3f} Hz  zeta = {self.damping_ratio:6.3f}  ({names})"
+        return f"{self.frequency_hz:8.3f} Hz  zeta = {self.damping_ratio:6.3f}  {self.kind}"
 
 
 def modal_summary(params: HoistParams) -> list[Mode]:
     """Natural frequencies (Hz) and damping ratios of the 6 modes, ascending."""
     A, _, _ = state_space(params)
     eigvals, eigvecs = np.linalg.eig(A)
+    masses = np.array([params.m, params.J] + [params.m_r] * 4)
     modes = []
     for lam, vec in zip(eigvals, eigvecs.T):
         if lam.imag < 0:
@@ -104,7 +114,9 @@ def modal_summary(params: HoistParams) -> list[Mode]:
         wn = abs(lam)
         zeta = -lam.real / wn if wn > 0 else 1.0
         shape = np.abs(vec[:N_Q])
-        modes.append(Mode(wn / (2 * np.pi), float(zeta), shape / shape.max()))
+        # Kinetic energy per coordinate (mass-weighted), so metres and radians compare.
+        energy = masses * shape**2
+        modes.append(Mode(wn / (2 * np.pi), float(zeta), shape / shape.max(), energy / energy.sum()))
     # Overdamped modes come as two real eigenvalues; keep the slower one of each pair.
     modes.sort(key=lambda md: md.frequency_hz)
     return modes[:N_Q] if len(modes) >= N_Q else modes

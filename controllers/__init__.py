@@ -1,0 +1,1 @@
+"""Semi-active damper controllers for hoist-mj."""
