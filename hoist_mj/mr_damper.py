@@ -131,23 +131,27 @@ def inverse_current(desired_force, x, v):
     _check_finite("x", x, "m")
     _check_finite("v", v, "m/s")
     f_d, x, v = np.broadcast_arrays(f_d, x, v)
+    with np.errstate(all="ignore"):  # absurd inputs (|x| ~ 1e300 m) overflow; handled below
+        return _inverse(f_d, x, v)
+
+
+def _inverse(f_d, x, v):
     x_mm, v_mm = x * _M_TO_MM, v * _M_TO_MM
     (lo1, lo0), (hi2, hi1, hi0) = _branch_terms(x_mm, v_mm)
 
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        # Lower branch: lo1 I + lo0 = f_d.
-        i_lo = np.where(lo1 != 0, (f_d - lo0) / lo1, np.nan)
-        ok_lo = np.isfinite(i_lo) & (i_lo >= I_MIN) & (i_lo <= I_BRANCH)
-        # Upper branch: hi2 I^2 + hi1 I + (hi0 - f_d) = 0.  Use the numerically
-        # stable form of the quadratic formula for both roots.
-        c0 = hi0 - f_d
-        disc = hi1 * hi1 - 4 * hi2 * c0
-        sq = np.sqrt(np.where(disc >= 0, disc, np.nan))
-        qq = -0.5 * (hi1 + np.copysign(sq, hi1))
-        r1 = np.where(hi2 != 0, qq / hi2, np.nan)
-        r2 = np.where(qq != 0, c0 / qq, np.nan)
-        # Degenerate (hi2 == 0): linear.
-        r_lin = np.where((hi2 == 0) & (hi1 != 0), -c0 / hi1, np.nan)
+    # Lower branch: lo1 I + lo0 = f_d.
+    i_lo = np.where(lo1 != 0, (f_d - lo0) / lo1, np.nan)
+    ok_lo = np.isfinite(i_lo) & (i_lo >= I_MIN) & (i_lo <= I_BRANCH)
+    # Upper branch: hi2 I^2 + hi1 I + (hi0 - f_d) = 0.  Use the numerically
+    # stable form of the quadratic formula for both roots.
+    c0 = hi0 - f_d
+    disc = hi1 * hi1 - 4 * hi2 * c0
+    sq = np.sqrt(np.where(disc >= 0, disc, np.nan))
+    qq = -0.5 * (hi1 + np.copysign(sq, hi1))
+    r1 = np.where(hi2 != 0, qq / hi2, np.nan)
+    r2 = np.where(qq != 0, c0 / qq, np.nan)
+    # Degenerate (hi2 == 0): linear.
+    r_lin = np.where((hi2 == 0) & (hi1 != 0), -c0 / hi1, np.nan)
     roots = np.stack([r1, r2, r_lin])
     valid = np.isfinite(roots) & (roots > I_BRANCH) & (roots <= I_MAX)
     roots_v = np.where(valid, roots, np.inf)
@@ -160,7 +164,9 @@ def inverse_current(desired_force, x, v):
     # request that falls in the few-newton jump between the two branches.)
     cand_i = np.array([I_MIN, I_BRANCH, I_MAX])
     cand_f = np.stack([lo0, lo1 * I_BRANCH + lo0, hi2 + hi1 + hi0])
-    sat = cand_i[np.argmin(np.abs(cand_f - f_d[None]), axis=0)]
+    gap = np.abs(cand_f - f_d[None])
+    gap = np.where(np.isnan(gap), np.inf, gap)
+    sat = cand_i[np.argmin(gap, axis=0)]
 
     out = np.where(ok_lo, i_lo, np.where(ok_hi, best_hi, sat))
     out = np.clip(out, I_MIN, I_MAX)  # only removes round-off at the ends
@@ -171,3 +177,20 @@ def dissipated_energy(x, v, current, t):
     """Energy (J) the damper dissipates along a recorded stroke: integral of f * v dt."""
     f = force(x, v, current)
     return float(np.trapezoid(np.asarray(f) * np.asarray(v), np.asarray(t)))
+
+
+def is_invertible(x, v, n_grid: int = 1001) -> np.ndarray:
+    """Whether the force at (x (m), v (m/s)) is strictly monotonic in the current over [0, 1] A.
+
+    Checked on a grid of ``n_grid`` currents, plus the jump at the branch point.
+    Where it is not (very small strokes and velocities, where the tanh and the
+    offset f0 pull in opposite directions), two currents give the same force
+    and no inverse can recover the input.
+    """
+    x = np.asarray(x, dtype=float)[..., None]
+    v = np.asarray(v, dtype=float)[..., None]
+    grid = np.linspace(I_MIN, I_MAX, n_grid)
+    grid = np.union1d(grid, [I_BRANCH, np.nextafter(I_BRANCH, 1.0)])
+    f = force(x, v, grid)
+    df = np.diff(f, axis=-1)
+    return np.all(df > 0, axis=-1) | np.all(df < 0, axis=-1)
