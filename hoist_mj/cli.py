@@ -16,11 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import ControllerError, SimulationError, UserError
 from .params import load_config
-
-
-class UserError(Exception):
-    """An error in what the user asked for: reported in one line, exit status 2."""
+from .signals import json_default
 
 
 def _common(p: argparse.ArgumentParser, out_default: str) -> None:
@@ -36,15 +34,7 @@ def _config(args):
 
 
 def _dump(obj) -> str:
-    def default(o):
-        if isinstance(o, np.ndarray):
-            return o.tolist()
-        if isinstance(o, (np.floating, np.integer)):
-            return o.item()
-        if isinstance(o, Path):
-            return str(o)
-        raise TypeError(type(o))
-    return json.dumps(obj, default=default)
+    return json.dumps(obj, default=json_default)
 
 
 # --------------------------------------------------------------------------- analytic
@@ -103,8 +93,105 @@ def cmd_damper(args) -> int:
     return 0
 
 
+# --------------------------------------------------------------------------- progress
+class Progress:
+    """A one-line progress bar with time left, on stderr (silent when not a terminal and quiet)."""
+
+    def __init__(self, label: str, enabled: bool = True):
+        import time
+        self.label, self.enabled, self._t0, self._time = label, enabled, time.perf_counter(), time.perf_counter
+
+    def __call__(self, done: int, total: int) -> None:
+        if not self.enabled or total <= 0:
+            return
+        frac = min(done / total, 1.0)
+        elapsed = self._time() - self._t0
+        left = elapsed * (1 - frac) / frac if frac > 0 else float("nan")
+        bar = "#" * int(30 * frac)
+        sys.stderr.write(f"\r{self.label} [{bar:30s}] {100 * frac:5.1f}%  {left:5.0f} s left ")
+        sys.stderr.flush()
+        if done >= total:
+            self.close()
+
+    def close(self) -> None:
+        if self.enabled:
+            sys.stderr.write("\n")
+            self.enabled = False
+
+
+def _controller_names(text: str | None) -> list[str]:
+    from controllers import NAMES
+    if not text:
+        return list(NAMES)
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    for n in names:
+        if n not in NAMES:
+            raise UserError(f"unknown controller {n!r}: allowed {', '.join(NAMES)}")
+    return names
+
+
+# --------------------------------------------------------------------------- compare / simulate
+def cmd_compare(args) -> int:
+    from .compare import compare, format_table
+
+    cfg = _config(args)
+    names = _controller_names(args.controllers)
+    bar = Progress(f"compare ({args.plant})", enabled=not args.json)
+    summary, _ = compare(cfg, Path(args.out), names, plant_kind=args.plant, progress=bar)
+    bar.close()
+    if args.json:
+        print(_dump(summary))
+        return 0
+    print(f"Container acceleration after the last shoe passes the fault (m/s^2), {args.plant} plant:")
+    print(format_table(summary))
+    print(f"Wrote {args.out}/summary.json, one .npz/.json per controller and the figures.")
+    return 0
+
+
+def cmd_simulate(args) -> int:
+    from . import cosim
+    from .metrics import summarize
+
+    cfg = _config(args)
+    name = _controller_names(args.controller)[0]
+    bar = Progress(f"simulate {name} ({args.plant})", enabled=not args.json)
+    res = cosim.run(cfg, name, plant_kind=args.plant, progress=bar)
+    bar.close()
+    out = Path(args.out)
+    res.save(out / f"{name}.npz")
+    res.to_csv(out / f"{name}.csv")
+    m = summarize(res, cfg)
+    (out / f"{name}_metrics.json").write_text(_dump(m))
+    if args.json:
+        print(_dump(m))
+        return 0
+    print(f"{name} on the {args.plant} plant: RMS {m['rms']:.4f}, mean {m['mean']:.4f}, max {m['max']:.4f} m/s^2 "
+          f"(impact peak {m['impact_peak']:.4f} m/s^2)")
+    print(f"Wrote {out}/{name}.npz, {name}.csv, {name}_metrics.json")
+    return 0
+
+
+def _plant_arg(p) -> None:
+    p.add_argument("--plant", choices=("prototype", "analytic"), default="prototype",
+                   help="the MuJoCo prototype (default) or the analytic state-space model")
+
+
+def _compare_args(p) -> None:
+    _plant_arg(p)
+    p.add_argument("--controllers", metavar="A,B,...", help="comma-separated subset (default: all)")
+
+
+def _simulate_args(p) -> None:
+    _plant_arg(p)
+    p.add_argument("--controller", metavar="NAME", default="fuzzy_skyhook", help="controller (default: fuzzy_skyhook)")
+
+
 COMMANDS = {
     # name: (function, one-line help, default out dir, extra-arguments hook)
+    "compare": (cmd_compare, "run every controller on the scenario: the paper's Table 5 (Figs 18-20)",
+                "out/compare", _compare_args),
+    "simulate": (cmd_simulate, "run one controller on the scenario and write its signals", "out/simulate",
+                 _simulate_args),
     "analytic": (cmd_analytic, "run the analytic state-space model on the scenario (Figs 3-4)", "out/analytic",
                  None),
     "damper": (cmd_damper, "MR damper loops and the inverse-model check (Figs 9-10, 14)", "out/damper",
@@ -131,7 +218,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     try:
         return args.func(args)
-    except (UserError, ValueError, FileNotFoundError) as exc:
+    except (UserError, ValueError, FileNotFoundError, ControllerError, SimulationError) as exc:
         print(f"hoist-mj {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

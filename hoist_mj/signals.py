@@ -49,7 +49,7 @@ class SimResult:
         arrays = {f"signal:{k}": v for k, v in self.signals.items()}
         arrays["units"] = np.array(json.dumps(self.units))
         np.savez_compressed(base.with_suffix(".npz"), **arrays)
-        base.with_suffix(".json").write_text(json.dumps(self.meta, indent=2, default=_jsonable))
+        base.with_suffix(".json").write_text(json.dumps(self.meta, indent=2, default=json_default))
         return base.with_suffix(".npz")
 
     @classmethod
@@ -84,9 +84,12 @@ class SimResult:
         return path
 
 
-def _jsonable(obj: Any) -> Any:
+def json_default(obj: Any) -> Any:
+    """``json.dumps(..., default=json_default)``: numpy arrays and scalars, paths."""
     if isinstance(obj, np.ndarray):
         return obj.tolist()
     if isinstance(obj, np.generic):
         return obj.item()
+    if isinstance(obj, Path):
+        return str(obj)
     raise TypeError(f"not JSON serialisable: {type(obj).__name__}")

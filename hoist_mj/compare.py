@@ -1,0 +1,80 @@
+"""Every controller on one scenario: the paper's Table 5, and more.
+
+``compare(config, out_dir)`` runs each controller through the co-simulation
+loop, writes each run (``<name>.npz`` + ``.json``) as soon as it finishes,
+then ``summary.json`` and the figures (displacement, acceleration, currents:
+the paper's Figs 18-20).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from controllers import NAMES
+
+from . import cosim, plots
+from .metrics import PAPER_TABLE5, UNITS, reductions, summarize
+from .params import Config, config_to_dict
+from .signals import SimResult, json_default
+
+
+def compare(config: Config, out_dir: Path | None = None, controllers=NAMES, plant_kind: str = "prototype",
+            progress=None, on_result=None) -> tuple[dict, dict[str, SimResult]]:
+    """Run ``controllers`` (names) on ``config``; return (summary, results by name).
+
+    ``none`` always runs first: the reductions are relative to it.
+    """
+    names = ["none"] + [c for c in controllers if c != "none"]
+    out = Path(out_dir) if out_dir is not None else None
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+    plant = cosim.make_plant(config, plant_kind)
+    results: dict[str, SimResult] = {}
+    table: dict[str, dict] = {}
+    for i, name in enumerate(names):
+        res = cosim.run(config, name, plant,
+                        progress=None if progress is None else (lambda k, n, i=i: progress(i * n + k, len(names) * n)))
+        results[name] = res
+        table[name] = summarize(res, config)
+        table[name]["wall_time_s"] = res.meta["wall_time_s"]
+        if out is not None:
+            res.save(out / f"{name}.npz")
+        if on_result is not None:
+            on_result(name, res)
+    base = table["none"]
+    for name in names:
+        table[name].update(reductions(table[name], base))
+    summary = {"controllers": table, "units": UNITS, "paper": PAPER_TABLE5, "plant": plant_kind,
+               "config": config_to_dict(config)}
+    if out is not None:
+        (out / "summary.json").write_text(json.dumps(summary, indent=2, default=json_default))
+        summary["figures"] = [str(p) for p in write_figures(results, config, out)]
+    return summary, results
+
+
+def write_figures(results: dict[str, SimResult], config: Config, out: Path) -> list[Path]:
+    figs = [plots.displacement(results, config, out / "fig18_displacement.png"),
+            plots.acceleration(results, config, out / "fig19_acceleration.png")]
+    for name, res in results.items():
+        if name != "none":
+            figs.append(plots.currents(res, config, out / f"fig20_currents_{name}.png",
+                                       title=f"Damper currents, {name}"))
+    return figs
+
+
+def format_table(summary: dict) -> str:
+    """Table 5 as text, the paper's figures alongside."""
+    rows = [f"{'controller':15s} {'RMS':>8s} {'(red.)':>8s} {'mean':>8s} {'(red.)':>8s} {'max':>8s} {'(red.)':>8s}"
+            f" {'energy J':>9s} {'chatter A/s':>11s}"]
+    for name, m in summary["controllers"].items():
+        rows.append(f"{name:15s} {m['rms']:8.4f} {m['rms_reduction_pct']:7.1f}% {m['mean']:8.4f} "
+                    f"{m['mean_reduction_pct']:7.1f}% {m['max']:8.4f} {m['max_reduction_pct']:7.1f}%"
+                    f" {m.get('damper_energy', 0.0):9.1f} {m.get('chatter', 0.0):11.2f}")
+    rows.append("paper (Table 5):")
+    base = PAPER_TABLE5["none"]
+    for name, p in PAPER_TABLE5.items():
+        red = {k: 100 * (abs(base[k]) - abs(p[k])) / abs(base[k]) for k in ("rms", "mean", "max")}
+        rows.append(f"{name:15s} {p['rms']:8.4f} {red['rms']:7.1f}% {p['mean']:8.4f} {red['mean']:7.1f}% "
+                    f"{p['max']:8.4f} {red['max']:7.1f}%")
+    return "\n".join(rows)

@@ -1,0 +1,143 @@
+"""Rerun recordings of runs: the 3D scene moving in simulation time, and the time series.
+
+Written headless (``rr.RecordingStream.save``), so no viewer is needed; open
+the file later with ``hoist-mj view FILE.rrd`` or ``rerun FILE.rrd``.
+
+Entity tree, one per run (``<run>`` is the controller's name)::
+
+    world/guides/{A,B}                  static guide boxes (the fault shown as a step)
+    <run>/scene/container               Transform3D per tick + static box
+    <run>/scene/shoe{1..4}              Transform3D per tick + static roller box
+    <run>/scene/shoe{1..4}/damper_force Arrows3D per tick (N, scaled for view)
+    <run>/signals/acc, x_c              Scalars per tick (m/s^2, m)
+    <run>/signals/shoe{1..4}/{current,damper_force,deflection,roller_force}
+
+Lateral motion is millimetres on metres of container, so the 3D view
+multiplies lateral displacements and pitch by ``exaggeration``; the time
+series stay true.  Everything is sent in batches with ``send_columns``
+(one call per entity), not per tick.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from .guide import SHOE_SIDES, container_height, shoe_heights
+from .params import Config
+from .signals import SimResult
+
+#: Arrow length per newton of damper force in the 3D view (m/N).
+FORCE_ARROW_SCALE = 2e-4
+TIMELINE = "sim_time"
+
+_SHOE_SIGNALS = {"current": "A", "damper_force": "N", "deflection": "m", "roller_force": "N"}
+
+
+def _guide_x(config: Config, side: str) -> float:
+    """Lateral position (m) of the guide face of ``side`` in the scene (x from A to B)."""
+    half = 0.5 * config.hoist.guide_span
+    return -half if side == "A" else half
+
+
+def _log_static_scene(rec: rr.RecordingStream, config: Config, exaggeration: float) -> None:
+    hoist, fault, scenario = config
+    z_top = scenario.start_height + scenario.speed * scenario.duration + hoist.container_height
+    z_bot = scenario.start_height - hoist.container_height
+    thick = 0.1
+    for side in ("A", "B"):
+        x_face = _guide_x(config, side)
+        outward = -1.0 if side == "A" else 1.0
+        centers, halves = [], []
+        lo, hi = z_bot, z_top
+        if fault.side == side:
+            # Below the step the face is at rest; above, it is shifted into the rollers.
+            shift = -outward * fault.height * exaggeration
+            for z0, z1, dx in ((lo, fault.position, 0.0), (fault.position, hi, shift)):
+                centers.append([x_face + outward * thick / 2 + dx, 0.0, 0.5 * (z0 + z1)])
+                halves.append([thick / 2, 0.1, 0.5 * (z1 - z0)])
+        else:
+            centers.append([x_face + outward * thick / 2, 0.0, 0.5 * (lo + hi)])
+            halves.append([thick / 2, 0.1, 0.5 * (hi - lo)])
+        rec.log(f"world/guides/{side}", rr.Boxes3D(centers=centers, half_sizes=halves,
+                                                   colors=[[120, 120, 130]] * len(centers),
+                                                   fill_mode="solid"), static=True)
+
+
+def log_run(rec: rr.RecordingStream, name: str, result: SimResult, config: Config,
+            exaggeration: float = 50.0) -> None:
+    """Send one run under ``<name>/`` in batches."""
+    hoist = config.hoist
+    t = result.t
+    times = [rr.TimeColumn(TIMELINE, duration=t)]
+    z = container_height(t, config.scenario)
+    # Container: lateral translation and pitch exaggerated, vertical true.
+    x_c = exaggeration * result["x_c"]
+    theta = exaggeration * result["theta"]
+    rec.log(f"{name}/scene/container", rr.Boxes3D(half_sizes=[[hoist.container_width / 2, 0.6,
+                                                               hoist.container_height / 2]],
+                                                  colors=[[70, 130, 180]], fill_mode="solid"), static=True)
+    rec.send_columns(f"{name}/scene/container", indexes=times,
+                     columns=rr.Transform3D.columns(
+                         translation=np.column_stack([x_c, np.zeros_like(t), z]),
+                         # Pitch about +y: a positive theta moves the top towards +x (a_3 = x_c + l_h2 theta).
+                         # rerun quaternions are xyzw.
+                         quaternion=np.column_stack([np.zeros_like(t), np.sin(theta / 2), np.zeros_like(t),
+                                                     np.cos(theta / 2)])))
+    dz = shoe_heights(hoist)
+    r = hoist.roller_radius
+    for i in range(4):
+        side = SHOE_SIDES[i]
+        base = f"{name}/scene/shoe{i + 1}"
+        x_face = _guide_x(config, side)
+        inward = 1.0 if side == "A" else -1.0
+        x_shoe = x_face + inward * r + exaggeration * result["shoe_x"][:, i]
+        rec.log(base, rr.Boxes3D(half_sizes=[[r, 0.08, r]], colors=[[200, 80, 60]], fill_mode="solid"),
+                static=True)
+        rec.send_columns(base, indexes=times, columns=rr.Transform3D.columns(
+            translation=np.column_stack([x_shoe, np.zeros_like(t), z + dz[i]])))
+        # The damper pushes the shoe (force f > 0 pushes shoe and container apart).
+        vec = np.column_stack([-inward * FORCE_ARROW_SCALE * result["damper_force"][:, i],
+                               np.zeros_like(t), np.zeros_like(t)])
+        rec.send_columns(f"{base}/damper_force", indexes=times,
+                         columns=rr.Arrows3D.columns(vectors=vec, origins=np.zeros((t.size, 3))))
+        for sig in _SHOE_SIGNALS:
+            if sig in result:
+                rec.send_columns(f"{name}/signals/shoe{i + 1}/{sig}", indexes=times,
+                                 columns=rr.Scalars.columns(scalars=result[sig][:, i]))
+    for sig in ("acc", "x_c", "theta"):
+        rec.send_columns(f"{name}/signals/{sig}", indexes=times, columns=rr.Scalars.columns(scalars=result[sig]))
+
+
+def blueprint(names: list[str]) -> rrb.Blueprint:
+    """3D scene beside overlaid time series: every run's curve in the same plot."""
+    series = [rrb.TimeSeriesView(name="container acceleration (m/s²)",
+                                 contents=[f"/{n}/signals/acc" for n in names]),
+              rrb.TimeSeriesView(name="container displacement x_c (m)",
+                                 contents=[f"/{n}/signals/x_c" for n in names])]
+    for sig, unit in _SHOE_SIGNALS.items():
+        series.append(rrb.TimeSeriesView(name=f"{sig} ({unit})",
+                                         contents=[f"/{n}/signals/shoe{i}/{sig}" for n in names for i in range(1, 5)]))
+    return rrb.Blueprint(rrb.Horizontal(rrb.Spatial3DView(name="scene (lateral exaggerated)", origin="/"),
+                                        rrb.Grid(*series)))
+
+
+def write_recording(runs: dict[str, SimResult], config: Config, path: str | Path,
+                    exaggeration: float = 50.0) -> Path:
+    """Write every run of ``runs`` (name -> result) into one .rrd file."""
+    if not np.isfinite(exaggeration) or exaggeration <= 0:
+        raise ValueError(f"exaggeration = {exaggeration} is invalid: allowed a finite factor > 0 (1 = true scale)")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rec = rr.RecordingStream("hoist-mj")
+    rec.save(path, default_blueprint=blueprint(list(runs)))
+    rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    _log_static_scene(rec, config, exaggeration)
+    for name, res in runs.items():
+        log_run(rec, name, res, config, exaggeration)
+    rec.flush()
+    rec.disconnect()
+    return path
