@@ -137,8 +137,11 @@ def cmd_compare(args) -> int:
     cfg = _config(args)
     names = _controller_names(args.controllers)
     bar = Progress(f"compare ({args.plant})", enabled=not args.json)
-    summary, _ = compare(cfg, Path(args.out), names, plant_kind=args.plant, progress=bar)
+    summary, results = compare(cfg, Path(args.out), names, plant_kind=args.plant, progress=bar)
     bar.close()
+    if args.rerun:
+        from .recording import write_recording
+        summary["recording"] = str(write_recording(results, cfg, args.rerun, args.exaggeration))
     if args.json:
         print(_dump(summary))
         return 0
@@ -157,6 +160,9 @@ def cmd_simulate(args) -> int:
     bar = Progress(f"simulate {name} ({args.plant})", enabled=not args.json)
     res = cosim.run(cfg, name, plant_kind=args.plant, progress=bar)
     bar.close()
+    if args.rerun:
+        from .recording import write_recording
+        write_recording({name: res}, cfg, args.rerun, args.exaggeration)
     out = Path(args.out)
     res.save(out / f"{name}.npz")
     res.to_csv(out / f"{name}.csv")
@@ -171,6 +177,12 @@ def cmd_simulate(args) -> int:
     return 0
 
 
+def _rerun_arg(p) -> None:
+    p.add_argument("--rerun", metavar="FILE.rrd", help="also write a rerun recording of the run(s)")
+    p.add_argument("--exaggeration", type=float, default=50.0,
+                   help="lateral exaggeration of the 3D view in the recording (default 50; time series stay true)")
+
+
 def _plant_arg(p) -> None:
     p.add_argument("--plant", choices=("prototype", "analytic"), default="prototype",
                    help="the MuJoCo prototype (default) or the analytic state-space model")
@@ -178,12 +190,34 @@ def _plant_arg(p) -> None:
 
 def _compare_args(p) -> None:
     _plant_arg(p)
+    _rerun_arg(p)
     p.add_argument("--controllers", metavar="A,B,...", help="comma-separated subset (default: all)")
 
 
 def _simulate_args(p) -> None:
     _plant_arg(p)
+    _rerun_arg(p)
     p.add_argument("--controller", metavar="NAME", default="fuzzy_skyhook", help="controller (default: fuzzy_skyhook)")
+
+
+def cmd_view(args) -> int:
+    import os
+    import shutil
+    import subprocess
+
+    path = Path(args.file)
+    if not path.is_file():
+        raise UserError(f"{path}: no such recording")
+    has_display = bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")) or sys.platform in (
+        "darwin", "win32")
+    viewer = shutil.which("rerun") or str(Path(sys.executable).with_name("rerun"))
+    if has_display and Path(viewer).exists():
+        return subprocess.call([viewer, str(path)])
+    import rerun
+    print(f"No display here, so the viewer cannot open. {path} is a rerun {rerun.__version__} recording; "
+          f"on a machine with a screen run:\n  pip install rerun-sdk=={rerun.__version__} && rerun {path}\n"
+          f"or open it in the web viewer (https://rerun.io/viewer, version {rerun.__version__}).")
+    return 0
 
 
 COMMANDS = {
@@ -194,6 +228,8 @@ COMMANDS = {
                  _simulate_args),
     "analytic": (cmd_analytic, "run the analytic state-space model on the scenario (Figs 3-4)", "out/analytic",
                  None),
+    "view": (cmd_view, "open a rerun recording (.rrd) in the viewer, or say how to open it elsewhere", None,
+             lambda p: p.add_argument("file", metavar="FILE.rrd", help="recording written with --rerun")),
     "damper": (cmd_damper, "MR damper loops and the inverse-model check (Figs 9-10, 14)", "out/damper",
                lambda p: p.add_argument("--seed", type=int, default=0, help="random seed of the inverse check")),
 }
@@ -206,7 +242,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name, (func, help_, out_default, extra) in COMMANDS.items():
         p = sub.add_parser(name, help=help_, description=help_)
-        _common(p, out_default)
+        if out_default is not None:  # commands that run something
+            _common(p, out_default)
         if extra:
             extra(p)
         p.set_defaults(func=func)
