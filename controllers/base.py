@@ -1,0 +1,133 @@
+"""What a controller sees and what it must return.
+
+The control loop (``hoist_mj.cosim``) builds one :class:`Observation` per
+control tick and calls the controller with it; the controller answers with the
+four damper currents.  Everything is SI.
+
+Writing a controller
+--------------------
+Subclass :class:`Controller`, give it a ``name``, implement ``__call__`` (and
+``reset`` if it keeps state between ticks)::
+
+    import numpy as np
+    from controllers import Controller, Observation
+
+    class Groundhook(Controller):
+        name = "groundhook"
+
+        def __call__(self, obs: Observation) -> np.ndarray:
+            # Full current when the shoe moves towards the container.
+            shoe_v = obs.v - obs.vr
+            return np.where(shoe_v * obs.vr < 0, 1.0, 0.0)
+
+A controller that needs the hoist parameters or the control period takes them
+in its constructor (a ``hoist_mj.params.Config`` is ``(hoist, fault,
+scenario)``; ``scenario.control_period`` is in s).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+N_SHOES = 4
+
+#: Admissible damper current (A); the same limits as ``hoist_mj.mr_damper``.
+CURRENT_MIN = 0.0
+CURRENT_MAX = 1.0
+
+
+@dataclass(frozen=True)
+class Observation:
+    """One control-tick sample of the plant, as a controller sees it.
+
+    ====================  ======  ==========================================================
+    field                 unit    meaning
+    ====================  ======  ==========================================================
+    t                     s       time
+    acc                   m/s^2   container lateral acceleration at its centre of mass (+x)
+    v (4)                 m/s     container lateral velocity at shoe i, ``V`` (+x)
+    vr (4)                m/s     relative velocity container - shoe i, ``V_r`` (+x)
+    deflection (4)        m       buffer deflection delta_i, + in compression
+    deflection_rate (4)   m/s     d(delta_i)/dt
+    ====================  ======  ==========================================================
+
+    Shoes 1 and 3 run on guide A, shoes 2 and 4 on guide B; ``x`` points from
+    guide A to guide B (paper-notes §2, ``hoist_mj.guide``).  Per-shoe fields
+    are float arrays of shape (4,); construction converts and checks them and
+    raises ``ValueError`` on a wrong shape or a non-finite value.
+    """
+
+    t: float
+    acc: float
+    v: np.ndarray
+    vr: np.ndarray
+    deflection: np.ndarray
+    deflection_rate: np.ndarray
+
+    def __post_init__(self) -> None:
+        for name, unit in (("t", "s"), ("acc", "m/s^2")):
+            value = float(getattr(self, name))
+            if not np.isfinite(value):
+                raise ValueError(f"Observation.{name} = {value} {unit} is invalid: allowed a finite number")
+            object.__setattr__(self, name, value)
+        for name, unit in (("v", "m/s"), ("vr", "m/s"), ("deflection", "m"), ("deflection_rate", "m/s")):
+            arr = np.asarray(getattr(self, name), dtype=float)
+            if arr.shape != (N_SHOES,):
+                raise ValueError(f"Observation.{name} has shape {arr.shape}: allowed shape ({N_SHOES},), "
+                                 f"one value in {unit} per shoe")
+            if not np.all(np.isfinite(arr)):
+                raise ValueError(f"Observation.{name} = {arr} {unit} is invalid: allowed finite numbers")
+            object.__setattr__(self, name, arr)
+
+    @classmethod
+    def from_readings(cls, readings) -> "Observation":
+        """Build from a ``hoist_mj.plant.PlantReadings`` (``V_r`` = container − shoe velocity)."""
+        v = np.asarray(readings.container_v_at_shoe, dtype=float)
+        return cls(t=readings.t, acc=readings.acc, v=v, vr=v - np.asarray(readings.shoe_v, dtype=float),
+                   deflection=readings.deflection, deflection_rate=readings.deflection_rate)
+
+
+class Controller:
+    """Base class of the damper controllers.
+
+    Attributes
+    ----------
+    name : str
+        Registry name (``controllers.NAMES``).
+    damper_fitted : bool
+        ``False`` only for the no-damper case (``none``): the loop then applies
+        no damper force at all, not even the damper's 0 A force.
+
+    Calling the controller with an :class:`Observation` returns the four
+    currents (A), a float array of shape (4,), each in [0, 1].  ``reset()``
+    returns it to its state before the first tick; the loop calls it before
+    each run.
+    """
+
+    name: str = "controller"
+    damper_fitted: bool = True
+
+    def reset(self) -> None:
+        """Forget everything from earlier ticks (stateless controllers: nothing to do)."""
+
+    def __call__(self, obs: Observation) -> np.ndarray:
+        raise NotImplementedError(f"{type(self).__name__} must implement __call__(obs) -> currents (A), shape (4,)")
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(name={self.name!r})"
+
+
+def check_positive(owner: str, name: str, value: float, unit: str, allow_zero: bool = False) -> float:
+    """Validate a constructor parameter: a finite number > 0 (or >= 0)."""
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{owner}.{name} = {value!r} is invalid: allowed a finite number "
+                         f"{'>=' if allow_zero else '>'} 0 {unit}") from None
+    ok = np.isfinite(value) and (value >= 0 if allow_zero else value > 0)
+    if not ok:
+        raise ValueError(f"{owner}.{name} = {value} {unit} is invalid: allowed a finite number "
+                         f"{'>=' if allow_zero else '>'} 0 {unit}")
+    return value

@@ -1,0 +1,37 @@
+"""Uncontrolled cases: no damper at all, and a damper held at a constant current."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .base import CURRENT_MAX, CURRENT_MIN, N_SHOES, Controller, Observation
+
+
+class NoDamper(Controller):
+    """The paper's no-control case: no damper fitted, so no damper force at all.
+
+    ``damper_fitted`` is ``False``; the loop applies zero force instead of the
+    damper model's 0 A force (which is not zero: the tanh yield term and the
+    offset f0 remain).  The currents returned are zeros, for the record only.
+    """
+
+    name = "none"
+    damper_fitted = False
+
+    def __call__(self, obs: Observation) -> np.ndarray:
+        return np.zeros(N_SHOES)
+
+
+class ConstantCurrent(Controller):
+    """A fitted damper held at one current (A) on all four shoes."""
+
+    def __init__(self, current: float, name: str | None = None):
+        current = float(current)
+        if not (CURRENT_MIN <= current <= CURRENT_MAX):
+            raise ValueError(f"ConstantCurrent.current = {current} A is invalid: allowed "
+                             f"{CURRENT_MIN} <= current <= {CURRENT_MAX} A")
+        self.current = current
+        self.name = name if name is not None else f"constant_{current:g}A"
+
+    def __call__(self, obs: Observation) -> np.ndarray:
+        return np.full(N_SHOES, self.current)

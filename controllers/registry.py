@@ -1,0 +1,46 @@
+"""Controllers by name: ``make(name, config=None, **kwargs)``."""
+
+from __future__ import annotations
+
+from .base import CURRENT_MAX, CURRENT_MIN, Controller
+from .fuzzy_skyhook import FuzzySkyhook
+from .passive import ConstantCurrent, NoDamper
+from .pid import PIDSemiActive
+from .skyhook import Skyhook
+
+# Each factory takes (config, **kwargs); stateless laws ignore the config.
+_FACTORIES = {
+    "none": lambda config, **kw: NoDamper(**kw),
+    "passive_off": lambda config, **kw: ConstantCurrent(CURRENT_MIN, name="passive_off", **kw),
+    "passive_on": lambda config, **kw: ConstantCurrent(CURRENT_MAX, name="passive_on", **kw),
+    "skyhook": lambda config, **kw: Skyhook(**kw),
+    "fuzzy_skyhook": lambda config, **kw: FuzzySkyhook(config=config, **kw),
+    "pid": lambda config, **kw: PIDSemiActive(config=config, **kw),
+}
+
+#: Registry names, in the order the comparison table lists them.
+NAMES = tuple(_FACTORIES)
+
+
+def make(name: str, config=None, **kwargs) -> Controller:
+    """A new controller by registry name.
+
+    Parameters
+    ----------
+    name : one of :data:`NAMES`.
+    config : hoist_mj.params.Config, optional
+        Passed to controllers that need plant parameters or the control period (``pid``).
+    **kwargs : constructor arguments of that controller (e.g. ``vr_gain=4.0`` for
+        ``fuzzy_skyhook``, ``kp=4200.0`` for ``pid``).
+
+    Raises ``ValueError`` for an unknown name, listing the allowed ones, and
+    for an unknown or invalid argument.
+    """
+    try:
+        factory = _FACTORIES[name]
+    except (KeyError, TypeError):
+        raise ValueError(f"unknown controller {name!r}: allowed {', '.join(NAMES)}") from None
+    try:
+        return factory(config, **kwargs)
+    except TypeError as exc:
+        raise ValueError(f"controller {name!r}: bad arguments {sorted(kwargs)}: {exc}") from None
