@@ -84,6 +84,7 @@ class HoistParams:
     container_height: float = _f(8.0, "m", "height of the container body (visual and checks)")
     preload: float = _f(4000.0, "N", "buffer preload pressing each roller on its guide", "nonnegative")
     shoe_travel: float = _f(0.05, "m", "free stroke of a shoe on its slide (either way from rest)")
+    roller_mass: float = _f(1.0, "kg", "roller rim outside the tyre compliance, part of m_r (prototype only)")
 
     def __post_init__(self) -> None:
         _validate_numbers(self)
@@ -98,6 +99,8 @@ class HoistParams:
                 f"(width {self.container_width:g} m) and guide, i.e. guide_span > "
                 f"{self.container_width + 4 * self.roller_radius:g} m",
             )
+        if self.roller_mass >= self.m_r:
+            raise _bad(cls, "roller_mass", self.roller_mass, "kg", f"< m_r ({self.m_r:g} kg): the rim is part of the shoe")
         if self.l_h1 + self.l_h2 > 2.0 * self.container_height:
             raise _bad(
                 cls, "l_h1", self.l_h1, "m",

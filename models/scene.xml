@@ -1,0 +1,27 @@
+<!-- Scene for the hoist: lights, cameras and shaft walls around models/hoist.xml.
+     Units: SI (m). The walls are visual only (no contact); hoist_mj.prototype
+     resizes them to the run's length. -->
+<mujoco model="hoist scene">
+  <include file="hoist.xml"/>
+
+  <statistic center="0 0 6" extent="12"/>
+
+  <visual>
+    <headlight diffuse="0.6 0.6 0.6" ambient="0.3 0.3 0.3" specular="0 0 0"/>
+    <global azimuth="90" elevation="-10"/>
+  </visual>
+
+  <asset>
+    <texture name="shaft_concrete" type="2d" builtin="flat" rgb1="0.5 0.5 0.48" mark="random" random="0.02"
+      markrgb="0.4 0.4 0.4" width="256" height="256"/>
+    <material name="shaft_wall" texture="shaft_concrete" texrepeat="2 20"/>
+  </asset>
+
+  <worldbody>
+    <light name="shaft_light" pos="0 -6 12" dir="0 1 -0.3" directional="false"/>
+    <camera name="side" pos="0 -16 4" xyaxes="1 0 0 0 0 1" mode="trackcom"/>
+    <camera name="shoe_3_closeup" pos="-1 -2 4" xyaxes="1 0 0 0 0 1" mode="trackcom"/>
+    <geom name="shaft_wall_back" type="box" size="2 0.05 40" pos="0 1.5 36" material="shaft_wall"
+      contype="0" conaffinity="0"/>
+  </worldbody>
+</mujoco>
