@@ -44,6 +44,8 @@ from .params import Config, check_config
 from .plant import SIGNAL_UNITS, PlantReadings
 from .signals import SimResult
 
+#: Units of the signals only the prototype has.
+EXTRA_UNITS = {"tyre_force": "N", "drive_force": "N"}
 MODEL_DIR = Path(__file__).resolve().parent.parent / "models"
 SHOES = (1, 2, 3, 4)
 #: Impedance of the rim contact: near-hard, so the rim penetrates ~0.1 mm.
@@ -302,6 +304,7 @@ class _Index:
     tyre_vel: np.ndarray
     cont_vel_at_shoe: np.ndarray
     roller_force: np.ndarray
+    drive_force: int
     dampers: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
 
     @classmethod
@@ -315,7 +318,7 @@ class _Index:
             shoe_x=many("shoe_{}_lab_pos"), shoe_v=many("shoe_{}_lab_vel"),
             tyre_pos=many("tyre_{}_pos"), tyre_vel=many("tyre_{}_vel"),
             cont_vel_at_shoe=many("container_at_shoe_{}_vel"),
-            roller_force=many("roller_{}_force"),
+            roller_force=many("roller_{}_force"), drive_force=adr("hoist_drive_force"),
             dampers=np.array([m.actuator(f"damper_{i}").id for i in SHOES]),
         )
 
@@ -345,6 +348,8 @@ class Prototype:
         self.model = self.spec.compile()
         self.data = mujoco.MjData(self.model)
         self.idx = _Index.from_model(self.model)
+        self.k_t = float(self.model.jnt_stiffness[self.model.joint("tyre_1").id])
+        self.contact_stiffness = contact_stiffness_from(self.model, "roller_1", scenario.physics_timestep)
         self.substeps = scenario.substeps
         self.dt = scenario.control_period
         self.key_id = self.model.key("rest").id
@@ -473,6 +478,11 @@ class Prototype:
             "deflection": h[:, ix.shoe_pos], "deflection_rate": h[:, ix.shoe_vel],
             "container_v_at_shoe": h[:, ix.cont_vel_at_shoe],
             "roller_force": h[:, ix.roller_force],
+            # Prototype-only signals: the tyre's force on the shoe (the analytic
+            # model's roller force) and the hoist drive's vertical force.
+            "tyre_force": self.config.hoist.preload + self.k_t * h[:, ix.tyre_pos]
+            + self.config.hoist.c_r * h[:, ix.tyre_vel],
+            "drive_force": h[:, ix.drive_force].copy(),
         }
 
     def warnings(self) -> dict[str, int]:
@@ -585,8 +595,10 @@ def simulate(config: Config, damper_forces=None) -> SimResult:
     events = detect_events(signals, config)
     warnings = plant.warnings()
     meta = {"model": "prototype", "events": events, "warnings": warnings,
+            "contact_stiffness_n_per_m": plant.contact_stiffness, "tyre_stiffness_n_per_m": plant.k_t,
             "ok": not warnings and not events["energy_runaway"]}
-    return SimResult(signals, {k: SIGNAL_UNITS[k] for k in signals}, meta)
+    units = {**SIGNAL_UNITS, **EXTRA_UNITS}
+    return SimResult(signals, {k: units[k] for k in signals}, meta)
 
 
 def guide_trace(t: np.ndarray, config: Config) -> np.ndarray:

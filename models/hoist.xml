@@ -197,6 +197,8 @@
     <touch name="roller_2_force" site="roller_2"/>
     <touch name="roller_3_force" site="roller_3"/>
     <touch name="roller_4_force" site="roller_4"/>
+    <!-- Vertical force of the hoist drive: the drag of the step edge on the rollers. -->
+    <actuatorfrc name="hoist_drive_force" actuator="hoist_drive"/>
   </sensor>
 
   <keyframe>

@@ -1,0 +1,192 @@
+"""Cross-check of the MuJoCo prototype against the analytic model (paper Figs 6-7).
+
+Both models run the same scenario with no damper force; the container's
+lateral displacement and acceleration at the centre of mass are compared by
+
+* ``nrmse``: RMS of (prototype - analytic) / RMS of analytic, whole run;
+* ``peak_error``: relative error of the first-impact peak, ``max |signal|``
+  from the first roller meeting the fault until the second pair meets it;
+* ``freq_analytic_hz`` / ``freq_prototype_hz``: dominant frequency after the
+  first contact (Hann window, 64x zero padding, parabolic interpolation of the
+  log magnitude: resolution far below the 1/duration FFT bin).
+
+Targets (issue 3): displacement NRMSE <= 2 %, acceleration NRMSE <= 5 %,
+frequencies within 1 %, first-impact peaks within 10 %.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from . import prototype, statespace
+from .guide import first_contact_time
+from .params import Config, config_to_dict
+
+TARGETS = {
+    "displacement": {"nrmse": 0.02, "peak_error": 0.10, "freq_error": 0.01},
+    "acceleration": {"nrmse": 0.05, "peak_error": 0.10, "freq_error": 0.01},
+}
+SIGNALS = {"displacement": ("x_c", "m"), "acceleration": ("acc", "m/s^2")}
+ZERO_PAD = 64
+
+
+def nrmse(test: np.ndarray, ref: np.ndarray) -> float:
+    """RMS of ``test - ref`` over RMS of ``ref`` (dimensionless)."""
+    ref_rms = np.sqrt(np.mean(ref ** 2))
+    return float(np.sqrt(np.mean((test - ref) ** 2)) / ref_rms) if ref_rms > 0 else float("inf")
+
+
+def dominant_frequency(x: np.ndarray, dt: float, f_min: float = 0.1) -> float:
+    """Frequency (Hz) of the largest spectral peak above ``f_min``.
+
+    Mean removed, Hann window, zero padding to ``ZERO_PAD`` times the length,
+    then a parabola through the log magnitudes of the peak bin and its two
+    neighbours.
+    """
+    x = np.asarray(x, float) - np.mean(x)
+    n = len(x)
+    nfft = 1 << int(np.ceil(np.log2(ZERO_PAD * n)))
+    mag = np.abs(np.fft.rfft(x * np.hanning(n), nfft))
+    freqs = np.fft.rfftfreq(nfft, dt)
+    mag[freqs < f_min] = 0.0
+    k = int(np.argmax(mag))
+    if 0 < k < len(mag) - 1 and np.all(mag[k - 1:k + 2] > 0):
+        a, b, c = np.log(mag[k - 1:k + 2])
+        shift = 0.5 * (a - c) / (a - 2 * b + c) if (a - 2 * b + c) != 0 else 0.0
+    else:
+        shift = 0.0
+    return float((k + shift) * (freqs[1] - freqs[0]))
+
+
+def compare_signal(t: np.ndarray, ref: np.ndarray, test: np.ndarray, t_first: float, t_second: float) -> dict:
+    """Metrics of one signal (see the module docstring)."""
+    dt = t[1] - t[0]
+    window = (t >= t_first) & (t < t_second)
+    peak_ref = float(np.max(np.abs(ref[window])))
+    peak_test = float(np.max(np.abs(test[window])))
+    after = t >= t_first
+    f_ref = dominant_frequency(ref[after], dt)
+    f_test = dominant_frequency(test[after], dt)
+    return {
+        "nrmse": nrmse(test, ref),
+        "peak_error": (peak_test - peak_ref) / peak_ref if peak_ref > 0 else float("inf"),
+        "peak_analytic": peak_ref,
+        "peak_prototype": peak_test,
+        "freq_analytic_hz": f_ref,
+        "freq_prototype_hz": f_test,
+        "freq_error": abs(f_test - f_ref) / f_ref if f_ref > 0 else float("inf"),
+    }
+
+
+def impact_window(config: Config) -> tuple[float, float]:
+    """First contact time and the time the second shoe pair reaches the fault (s)."""
+    hoist, _, scenario = config
+    t_first = first_contact_time(hoist, scenario)
+    return t_first, t_first + (hoist.l_h1 + hoist.l_h2) / scenario.speed
+
+
+def compare(config: Config, analytic=None, proto=None) -> tuple[dict, object, object]:
+    """Run (or reuse) both models and compute the validation dict.
+
+    Returns ``(report, analytic_result, prototype_result)``.
+    """
+    analytic = statespace.simulate(config) if analytic is None else analytic
+    proto = prototype.simulate(config) if proto is None else proto
+    t = analytic.t
+    t_first, t_second = impact_window(config)
+    report: dict = {}
+    passed = True
+    for key, (name, unit) in SIGNALS.items():
+        m = compare_signal(t, analytic[name], proto[name], t_first, t_second)
+        m["unit"] = unit
+        checks = {k: m[k if k != "peak_error" else "peak_error"] for k in TARGETS[key]}
+        m["pass"] = bool(all(abs(checks[k]) <= lim for k, lim in TARGETS[key].items()))
+        passed &= m["pass"]
+        report[key] = m
+    ev = proto.meta["events"]
+    report["contact_lost"] = ev["contact_lost"]
+    report["contact_losses"] = ev["contact_losses"]
+    report["min_roller_force_n"] = ev["min_roller_force_n"]
+    report["min_roller_force_analytic_n"] = float(analytic["roller_force"].min())
+    report["differences"] = _differences(config, analytic, proto)
+    report["warnings"] = proto.meta["warnings"]
+    report["targets"] = TARGETS
+    report["pass"] = bool(passed and proto.meta["ok"])
+    report["impact_window_s"] = [t_first, t_second]
+    report["config"] = config_to_dict(config)
+    return report, analytic, proto
+
+
+def _differences(config: Config, analytic, proto) -> dict:
+    """Numbers for what the prototype has that the linear model lacks."""
+    hoist = config.hoist
+    lever = 0.5 * hoist.guide_span - hoist.roller_radius
+    drag = float(np.max(np.abs(proto["drive_force"])))
+    return {
+        # Rim inertia at the envelope's slope break: contact force vs tyre force.
+        "peak_contact_force_n": float(proto["roller_force"].max()),
+        "peak_tyre_force_n": float(proto["tyre_force"].max()),
+        "peak_roller_force_analytic_n": float(analytic["roller_force"].max()),
+        # Vertical drag of the step edge, taken by the hoist drive; its moment
+        # about the pitch axis at the roller's lateral lever arm.
+        "peak_vertical_drag_n": drag,
+        "peak_drag_pitch_moment_nm": drag * lever,
+        # Exact pitch kinematics: second-order lateral error l * theta^2 / 2.
+        "max_pitch_rad": float(np.max(np.abs(proto["theta"]))),
+        "pitch_second_order_m": float(0.5 * max(hoist.l_h1, hoist.l_h2) * np.max(proto["theta"] ** 2)),
+    }
+
+
+def _plot(path: Path, t, ref, test, label: str, unit: str, window: tuple[float, float], title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 1, figsize=(9, 6.5))
+    t0 = window[0] - 0.05
+    zoom = (t >= t0) & (t <= window[0] + 0.4)
+    for ax, sel, sub in ((axes[0], slice(None), "whole run"), (axes[1], zoom, "first impact")):
+        ax.plot(t[sel], ref[sel], label="analytic (linear state space)", lw=1.4)
+        ax.plot(t[sel], test[sel], "--", label="prototype (MuJoCo)", lw=1.1)
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel(f"{label} ({unit})")
+        ax.set_title(f"{title}: {sub}", fontsize=10)
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper right", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def run_validation(config: Config, out_dir) -> dict:
+    """Run both models, write ``displacement.png``, ``acceleration.png`` and
+    ``validation.json`` into ``out_dir`` and return the validation dict.
+
+    Parameters
+    ----------
+    config : hoist, fault and scenario (no damper force is applied).
+    out_dir : directory for the outputs (created if missing).
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    report, analytic, proto = compare(config)
+    window = tuple(report["impact_window_s"])
+    titles = {"displacement": "Container lateral displacement at the CoM (cf. paper Fig 6)",
+              "acceleration": "Container lateral acceleration at the CoM (cf. paper Fig 7)"}
+    for key, (name, unit) in SIGNALS.items():
+        _plot(out / f"{key}.png", analytic.t, analytic[name], proto[name], key, unit, window, titles[key])
+    report["figures"] = [f"{key}.png" for key in SIGNALS]
+    (out / "validation.json").write_text(json.dumps(report, indent=2, default=_jsonable))
+    return report
+
+
+def _jsonable(obj):
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
