@@ -64,7 +64,7 @@ from .signals import json_default
 PLANTS = ("prototype", "analytic")
 
 #: Scalar metrics written as CSV columns (``summarize`` gives more; the JSON has all).
-METRIC_COLUMNS = ("rms", "mean", "max", "impact_peak", "peak_to_peak_displacement",
+METRIC_COLUMNS = ("rms", "mean", "max", "impact_peak", "impact_peak_delay", "peak_to_peak_displacement",
                   "peak_to_peak_displacement_after_passage", "settling_time", "damper_energy",
                   "peak_damper_force", "peak_stroke", "chatter", "mean_current", "min_roller_force",
                   "contact_lost")
@@ -72,6 +72,9 @@ METRIC_COLUMNS = ("rms", "mean", "max", "impact_peak", "peak_to_peak_displacemen
 REDUCTION_COLUMNS = ("rms_reduction_pct", "mean_reduction_pct", "max_reduction_pct")
 TAIL_COLUMNS = ("status", "error", "wall_time_s", "key")
 BASELINE = "none"
+#: Part of every case key: bump it when a record's content changes, so that
+#: ``resume`` does not mix records of two formats in one table.
+RECORD_VERSION = 1
 
 _SECTION_CLASSES = {"hoist": HoistParams, "fault": GuideFault, "scenario": Scenario}
 
@@ -126,7 +129,7 @@ class Case:
     @property
     def key(self) -> str:
         text = _canonical({"base": self.base, "overrides": sorted([k, v] for k, v in self.overrides),
-                           "controller": self.controller, "plant": self.plant})
+                           "controller": self.controller, "plant": self.plant, "record": RECORD_VERSION})
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def label(self) -> str:
@@ -218,6 +221,26 @@ def check_controllers(names: Iterable[str]) -> None:
 
 
 # --------------------------------------------------------------------------- one case
+def impact_peak_delay(result, config: Config, span: float = 0.5) -> float:
+    """Time (s) from the first roller contact to the first-impact peak.
+
+    Same window as :func:`hoist_mj.metrics.impact_peak`; it tells which mode
+    makes the peak (a quarter period of the ~15 Hz shoe mode, or a swing of the
+    ~1 Hz container).
+    """
+    import numpy as np
+
+    from .guide import first_contact_time
+
+    t = np.asarray(result.t)
+    t0 = first_contact_time(config.hoist, config.scenario)
+    idx = np.nonzero((t >= t0) & (t <= t0 + span))[0]
+    if len(idx) == 0:
+        return float("nan")
+    k = idx[np.argmax(np.abs(np.asarray(result["acc"])[idx]))]
+    return float(t[k] - t0)
+
+
 def run_case(case: Case) -> dict:
     """Run one case; never raises for a case's own failure (bad parameter, diverged run).
 
@@ -237,6 +260,7 @@ def run_case(case: Case) -> dict:
         cfg = with_overrides(config_from_dict(case.base), dict(case.overrides))
         res = cosim.run(cfg, case.controller, plant_kind=case.plant)
         metrics = summarize(res, cfg)
+        metrics["impact_peak_delay"] = impact_peak_delay(res, cfg)
         events = res.meta.get("events")
         if isinstance(events, dict) and "contact_lost" in events:
             metrics["contact_lost"] = bool(events["contact_lost"])
