@@ -27,11 +27,16 @@ scenario)``; ``scenario.control_period`` is in s).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 N_SHOES = 4
+_SHAPE = (N_SHOES,)
+_ZEROS = np.zeros(N_SHOES)
+#: Per-shoe fields of an Observation and their units.
+_ARRAY_FIELDS = {"v": "m/s", "vr": "m/s", "deflection": "m", "deflection_rate": "m/s"}
 
 #: Admissible damper current (A); the same limits as ``hoist_mj.mr_damper``.
 CURRENT_MIN = 0.0
@@ -67,19 +72,28 @@ class Observation:
     deflection_rate: np.ndarray
 
     def __post_init__(self) -> None:
-        for name, unit in (("t", "s"), ("acc", "m/s^2")):
-            value = float(getattr(self, name))
-            if not np.isfinite(value):
-                raise ValueError(f"Observation.{name} = {value} {unit} is invalid: allowed a finite number")
-            object.__setattr__(self, name, value)
-        for name, unit in (("v", "m/s"), ("vr", "m/s"), ("deflection", "m"), ("deflection_rate", "m/s")):
+        # Built once per control tick, so the checks are kept cheap: x . 0 is
+        # NaN exactly when some element of x is NaN or infinite (0 * inf = NaN;
+        # numpy warns about that one just before the ValueError below).
+        t, acc = float(self.t), float(self.acc)
+        if not (math.isfinite(t) and math.isfinite(acc)):
+            name, value, unit = ("t", t, "s") if not math.isfinite(t) else ("acc", acc, "m/s^2")
+            raise ValueError(f"Observation.{name} = {value} {unit} is invalid: allowed a finite number")
+        object.__setattr__(self, "t", t)
+        object.__setattr__(self, "acc", acc)
+        for name in _ARRAY_FIELDS:
             arr = np.asarray(getattr(self, name), dtype=float)
-            if arr.shape != (N_SHOES,):
-                raise ValueError(f"Observation.{name} has shape {arr.shape}: allowed shape ({N_SHOES},), "
-                                 f"one value in {unit} per shoe")
-            if not np.all(np.isfinite(arr)):
-                raise ValueError(f"Observation.{name} = {arr} {unit} is invalid: allowed finite numbers")
+            if arr.shape != _SHAPE or math.isnan(arr.dot(_ZEROS)):
+                self._array_error(name, arr)
             object.__setattr__(self, name, arr)
+
+    @staticmethod
+    def _array_error(name: str, arr: np.ndarray) -> None:
+        unit = _ARRAY_FIELDS[name]
+        if arr.shape != _SHAPE:
+            raise ValueError(f"Observation.{name} has shape {arr.shape}: allowed shape {_SHAPE}, "
+                             f"one value in {unit} per shoe")
+        raise ValueError(f"Observation.{name} = {arr} {unit} is invalid: allowed finite numbers")
 
     @classmethod
     def from_readings(cls, readings) -> "Observation":

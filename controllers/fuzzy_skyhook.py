@@ -13,15 +13,14 @@ half-triangles, their peak on the universe edge), so the memberships of each
 variable sum to one.  Two evaluators read those definitions:
 
 * :meth:`FuzzySkyhook.current_skfuzzy`: scikit-fuzzy's
-  ``ControlSystemSimulation`` (~40 ms per evaluation: the reference, for tests
-  and benchmarks);
+  ``ControlSystemSimulation`` (tens of ms per evaluation: the reference, for
+  tests and benchmarks);
 * :meth:`FuzzySkyhook.current`: numpy-vectorized, for the control loop.  It
-  computes the centroid exactly (no grid): between two neighbouring output peaks only
-  those two sets are non-zero, the aggregated membership there is
-  ``max(min(α, 1 - s), min(β, s))`` in the interval's own coordinate ``s``, and
-  that is piecewise linear with kinks only at ``s`` in ``{α, 1-α, β, 1-β, 1/2}``,
-  so integrating each linear piece in closed form gives area and moment with
-  no grid at all.
+  computes the centroid exactly, with no grid: between two neighbouring
+  output peaks only those two sets are non-zero, and the area and moment of
+  ``max(min(α, 1 - s), min(β, s))`` over the interval have closed forms in the
+  cut levels α, β (derived in ``_prepare_fast``), so area and moment of the
+  whole output are one small matrix product.
 
 scikit-fuzzy works on discrete universes.  Its input memberships are linear
 interpolation of the sampled triangles, exact when the vertices are grid
@@ -105,16 +104,6 @@ def _universe(peaks, step: float) -> np.ndarray:
     return grid
 
 
-def _trimf(x: np.ndarray, abc: np.ndarray) -> np.ndarray:
-    """Memberships (n, m) of points x (n,) in m triangles ``abc`` (m, 3), shoulders allowed."""
-    a, b, c = abc[:, 0], abc[:, 1], abc[:, 2]
-    x = x[:, None]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        rise = np.where(b > a, (x - a) / (b - a), 1.0)
-        fall = np.where(c > b, (c - x) / (c - b), 1.0)
-    return np.clip(np.minimum(rise, fall), 0.0, 1.0)
-
-
 class FuzzySkyhook(Controller):
     """Fuzzy skyhook controller.
 
@@ -150,9 +139,10 @@ class FuzzySkyhook(Controller):
     name = "fuzzy_skyhook"
 
     def __init__(self, v_gain: float = 2.0, vr_gain: float = 2.0, out_gain: float = 1.0, config=None):
-        self.v_gain = check_positive("FuzzySkyhook", "v_gain", v_gain, "(dimensionless)")
-        self.vr_gain = check_positive("FuzzySkyhook", "vr_gain", vr_gain, "(dimensionless)")
-        self.out_gain = check_positive("FuzzySkyhook", "out_gain", out_gain, "(dimensionless)")
+        self._in_gain = np.ones((2, 1))  # (v_gain, vr_gain) as the fast path uses them
+        self.v_gain = v_gain
+        self.vr_gain = vr_gain
+        self.out_gain = out_gain
         self.v_sets = triangles(V_PEAKS)
         self.vr_sets = triangles(VR_PEAKS)
         self.i_sets = triangles(I_PEAKS)
@@ -162,6 +152,32 @@ class FuzzySkyhook(Controller):
             raise ValueError("the exact centroid needs output sets whose feet are the neighbouring peaks")
         self._prepare_fast()
         self._sim = None
+
+    # Gains are properties so that tuning them on a live instance is checked and
+    # reaches the fast path's cached gain vector.
+    @property
+    def v_gain(self) -> float:
+        return float(self._in_gain[0, 0])
+
+    @v_gain.setter
+    def v_gain(self, value: float) -> None:
+        self._in_gain[0, 0] = check_positive("FuzzySkyhook", "v_gain", value, "(dimensionless)")
+
+    @property
+    def vr_gain(self) -> float:
+        return float(self._in_gain[1, 0])
+
+    @vr_gain.setter
+    def vr_gain(self, value: float) -> None:
+        self._in_gain[1, 0] = check_positive("FuzzySkyhook", "vr_gain", value, "(dimensionless)")
+
+    @property
+    def out_gain(self) -> float:
+        return self._out_gain
+
+    @out_gain.setter
+    def out_gain(self, value: float) -> None:
+        self._out_gain = check_positive("FuzzySkyhook", "out_gain", value, "(dimensionless)")
 
     # ------------------------------------------------------------- fast path
     def _prepare_fast(self) -> None:
@@ -175,7 +191,6 @@ class FuzzySkyhook(Controller):
         inv_fall = np.divide(1.0, c - b, out=np.zeros_like(b), where=c > b)
         self._in_slope = np.stack([inv_rise, -inv_fall], axis=1)[:, None]  # (2, 1, 2, 9)
         self._in_offset = np.stack([1.0 - b * inv_rise, 1.0 + b * inv_fall], axis=1)[:, None]
-        self._in_gain = np.array([[self.v_gain], [self.vr_gain]])
         self._in_lo = np.array([[self.v_sets[0, 1]], [self.vr_sets[0, 1]]])
         self._in_hi = np.array([[self.v_sets[-1, 1]], [self.vr_sets[-1, 1]]])
         # Rules grouped by output set, for a max-reduction per set.
@@ -256,7 +271,7 @@ class FuzzySkyhook(Controller):
         np.maximum(x, self._in_lo, out=x)
         np.minimum(x, self._in_hi, out=x)
         out = self._centroid(x)
-        out *= self.out_gain
+        out *= self._out_gain
         np.maximum(out, CURRENT_MIN, out=out)
         np.minimum(out, CURRENT_MAX, out=out)
         return out.item() if v_arr.ndim == 0 else out.reshape(v_arr.shape)
