@@ -18,7 +18,7 @@ The rim touches its guide through an explicit ``<pair>`` that is near-rigid
 the rim's centre follows the envelope of the guide face exactly as the
 analytic model's ``x_ri`` does.  The tyre spring is set so that tyre and
 contact in series give ``k_r``:  ``1/k_t + 1/K_c = 1/k_r``, with the contact's
-static stiffness ``K_c = d / ((1 - d) tau^2 zeta^2 D)`` (``D`` = the contact's
+static stiffness ``K_c = 1 / ((1 - d) tau^2 zeta^2 D)`` (``D`` = the contact's
 approximate inverse mass, ``efc_diagA``).
 
 Why not put ``k_r`` in the contact itself (platform-facts' "direct" solref):
@@ -102,8 +102,9 @@ def check_geometry(config: Config) -> None:
     h_max = MAX_STEP_OMEGA / omega
     if scenario.physics_timestep > h_max:
         raise _bad("Scenario.physics_timestep", scenario.physics_timestep, "s",
-                   f"<= {h_max:.3g} s, i.e. h * sqrt((k_r + k_s)/m_r) <= {MAX_STEP_OMEGA} "
-                   f"(fastest spring mode {omega / (2 * math.pi):.1f} Hz)")
+                   f"<= {h_max:.3g} s, i.e. h * omega <= {MAX_STEP_OMEGA} for the fastest spring "
+                   f"mode, omega = max(sqrt((k_r + k_s)/(m_r - roller_mass)), sqrt(k_r/roller_mass)) "
+                   f"= {omega:.4g} rad/s")
 
 
 def guide_extent(config: Config) -> tuple[float, float]:
@@ -178,6 +179,7 @@ def build_spec(config: Config, scene: bool = False) -> mujoco.MjSpec:
         # Rim centre at rest: one radius minus the (tiny) contact penetration off its face.
         x_roll = -s * (half_span - R + pen_c)
         body.pos = [x_roll, 0.0, z]
+        # The rim is part of the shoe's mass: total lateral mass as in the linear model.
         body.mass = hoist.m_r - hoist.roller_mass
         body.inertia = [0.5 * body.mass * R * R] * 3  # slides only: never used
         rim = spec.body(f"roller_{i}")
@@ -236,15 +238,17 @@ def contact_stiffness_from(model: mujoco.MjModel, geom: str, timestep: float) ->
     """Static stiffness (N/m) of the rim contact of ``geom`` in a compiled model.
 
     MuJoCo's soft constraint with ``solref = (tau, zeta)`` and constant
-    impedance ``d`` holds a static force ``f = d r / ((1 - d) tau^2 zeta^2 D)``
-    at penetration ``r``, with ``D`` the approximate inverse mass of the contact:
+    impedance ``d``: ``aref = -k d r`` with ``k = 1/(d^2 tau^2 zeta^2)``, and at rest
+    (zero constraint acceleration) ``f = -aref / R`` with ``R = (1 - d)/d * D``, so
+    ``f = r / ((1 - d) tau^2 zeta^2 D)`` at penetration ``r``; ``D`` is the
+    approximate inverse mass of the contact:
     for a frictionless contact with the static guide, the rim body's
     translational ``body_invweight0``.
     """
     d = CONTACT_IMPEDANCE
     tau = CONTACT_TIMECONST_STEPS * timestep
     D = model.body_invweight0[model.geom(geom).bodyid[0], 0]
-    return d / ((1.0 - d) * tau ** 2 * CONTACT_DAMPRATIO ** 2 * D)
+    return 1.0 / ((1.0 - d) * tau ** 2 * CONTACT_DAMPRATIO ** 2 * D)
 
 
 def _contact_stiffness(spec: mujoco.MjSpec, config: Config) -> float:
