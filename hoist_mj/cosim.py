@@ -32,6 +32,7 @@ from .plant import SIGNAL_UNITS
 from .signals import SimResult
 
 PLANTS = ("prototype", "analytic")
+_force = mr_damper.force_scalar
 
 _READING_FIELDS = ("x_c", "theta", "v_c", "omega", "acc", "shoe_x", "shoe_v", "deflection", "deflection_rate",
                    "container_v_at_shoe", "roller_force")
@@ -98,7 +99,11 @@ def run(config: Config, controller: Controller | str, plant=None, *, plant_kind:
         r = plant.read()
         obs = Observation.from_readings(r)
         cur = _check_currents(controller(obs), controller, k, r.t)
-        force = mr_damper.force(r.deflection, r.deflection_rate, cur) if fitted else zero
+        if fitted:
+            d, dr = r.deflection, r.deflection_rate
+            force = np.array([_force(d[i], dr[i], cur[i]) for i in range(4)])
+        else:
+            force = zero
         plant.set_damper_forces(force)
         rec["t"][k] = r.t
         for name in _READING_FIELDS:

@@ -22,6 +22,8 @@ damper resists d(delta)/dt.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 I_MIN = 0.0  # A
@@ -194,3 +196,23 @@ def is_invertible(x, v, n_grid: int = 1001) -> np.ndarray:
     f = force(x, v, grid)
     df = np.diff(f, axis=-1)
     return np.all(df > 0, axis=-1) | np.all(df < 0, axis=-1)
+
+
+def force_scalar(x: float, v: float, current: float) -> float:
+    """``force`` for one damper, no checks: the co-simulation's per-tick path.
+
+    The loop has already checked the current (``cosim``) and the plant's state
+    is finite (the plants check it), so this skips ``force``'s validation and
+    numpy's per-call overhead (~1 µs here against ~30 µs for four dampers).
+    Same formula, same units (m, m/s, A -> N).
+    """
+    x_mm, v_mm = x * _M_TO_MM, v * _M_TO_MM
+    if current <= I_BRANCH:
+        t = math.tanh(_LO["a1"] * v_mm + _LO["a2"] * x_mm)
+        return ((_LO["fy"][0] * t + _LO["c"][0] * v_mm + _LO["f0"][0]) * current
+                + _LO["fy"][1] * t + _LO["c"][1] * v_mm + _LO["k"] * x_mm + _LO["f0"][1])
+    t = math.tanh(_HI["a1"] * v_mm + _HI["a2"] * x_mm)
+    q2 = _HI["fy"][0] * t + _HI["c"][0] * v_mm + _HI["f0"][0]
+    q1 = _HI["fy"][1] * t + _HI["c"][1] * v_mm + _HI["f0"][1]
+    q0 = _HI["fy"][2] * t + _HI["c"][2] * v_mm + _HI["k"] * x_mm + _HI["f0"][2]
+    return (q2 * current + q1) * current + q0

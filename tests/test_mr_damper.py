@@ -96,3 +96,12 @@ def test_inverse_is_vectorized():
     f = np.linspace(-2000, 2000, 50)
     out = mr_damper.inverse_current(f, 0.001, 0.02)
     assert out.shape == (50,) and np.all((out >= 0) & (out <= 1))
+
+
+def test_scalar_fast_path_equals_vectorized_model():
+    rng = np.random.default_rng(5)
+    x, v, cur = rng.normal(0, 0.01, 500), rng.normal(0, 0.05, 500), rng.uniform(0, 1, 500)
+    cur[:20] = [0.0, 0.2, 1.0, np.nextafter(0.2, 1)] * 5
+    fast = np.array([mr_damper.force_scalar(a, b, c) for a, b, c in zip(x, v, cur)])
+    # Same sums evaluated in the same order: only round-off may differ.
+    np.testing.assert_allclose(fast, mr_damper.force(x, v, cur), rtol=1e-12, atol=1e-9)
