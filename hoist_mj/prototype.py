@@ -59,6 +59,10 @@ CONTACT_DAMPRATIO = 1.0
 MAX_STEP_OMEGA = 0.5
 #: Normal force (N) at or below which a roller counts as off its guide.
 CONTACT_LOST_FORCE = 1e-6
+#: Losses up to this long (s) are rim bounces: the 1 kg rim, kicked sideways at
+#: the envelope's slope break, leaves the guide for a tick or two while the tyre
+#: still carries the preload (a real lift-off of the roller lasts 100+ ms).
+RIM_BOUNCE_MAX_S = 0.005
 #: Lateral energy above this multiple of the energy a fault can inject counts
 #: as a runaway (a stable run stays below 1).
 RUNAWAY_ENERGY_FACTOR = 10.0
@@ -544,7 +548,9 @@ def fault_energy_scale(config: Config) -> float:
 def detect_events(sig: dict, config: Config) -> dict:
     """Events of a run (JSON-able): contact losses, end stops, energy runaway."""
     hoist = config.hoist
-    losses = contact_losses(sig["t"], sig["roller_force"])
+    every = contact_losses(sig["t"], sig["roller_force"])
+    losses = [c for c in every if c.duration > RIM_BOUNCE_MAX_S]
+    bounces = [c for c in every if c.duration <= RIM_BOUNCE_MAX_S]
     stop = np.abs(sig["deflection"]) >= hoist.shoe_travel * (1 - 1e-6)
     energy = lateral_energy(sig, config)
     e_ref = fault_energy_scale(config)
@@ -552,8 +558,10 @@ def detect_events(sig: dict, config: Config) -> dict:
     return {
         "contact_lost": bool(losses),
         "contact_losses": [c.as_dict() for c in losses],
+        "rim_bounces": [c.as_dict() for c in bounces],
         "end_stop_hit": [int(s) for s in np.array(SHOES)[stop.any(axis=0)]],
         "min_roller_force_n": float(sig["roller_force"].min()),
+        "min_tyre_force_n": float(sig["tyre_force"].min()) if "tyre_force" in sig else None,
         "max_lateral_energy_j": float(np.max(energy)) if len(energy) else 0.0,
         "fault_energy_scale_j": e_ref,
         "energy_runaway": runaway,

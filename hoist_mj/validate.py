@@ -6,8 +6,8 @@ lateral displacement and acceleration at the centre of mass are compared by
 * ``nrmse``: RMS of (prototype - analytic) / RMS of analytic, whole run;
 * ``peak_error``: relative error of the first-impact peak, ``max |signal|``
   from the first roller meeting the fault until the second pair meets it;
-* ``freq_analytic_hz`` / ``freq_prototype_hz``: dominant frequency after the
-  first contact (Hann window, 64x zero padding, parabolic interpolation of the
+* ``freq_analytic_hz`` / ``freq_prototype_hz``: dominant frequency of the free
+  response after every shoe has passed the fault, about its new mean (Hann window, 64x zero padding, parabolic interpolation of the
   log magnitude: resolution far below the 1/duration FFT bin).
 
 Targets (issue 3): displacement NRMSE <= 2 %, acceleration NRMSE <= 5 %,
@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from . import prototype, statespace
-from .guide import first_contact_time
+from .guide import first_contact_time, passage_time
 from .params import Config, config_to_dict
 
 TARGETS = {
@@ -61,13 +61,14 @@ def dominant_frequency(x: np.ndarray, dt: float, f_min: float = 0.1) -> float:
     return float((k + shift) * (freqs[1] - freqs[0]))
 
 
-def compare_signal(t: np.ndarray, ref: np.ndarray, test: np.ndarray, t_first: float, t_second: float) -> dict:
-    """Metrics of one signal (see the module docstring)."""
+def compare_signal(t: np.ndarray, ref: np.ndarray, test: np.ndarray, t_first: float, t_second: float,
+                   t_free: float) -> dict:
+    """Metrics of one signal (see the module docstring); frequencies from ``t_free`` on."""
     dt = t[1] - t[0]
     window = (t >= t_first) & (t < t_second)
     peak_ref = float(np.max(np.abs(ref[window])))
     peak_test = float(np.max(np.abs(test[window])))
-    after = t >= t_first
+    after = t >= t_free
     f_ref = dominant_frequency(ref[after], dt)
     f_test = dominant_frequency(test[after], dt)
     return {
@@ -100,7 +101,8 @@ def compare(config: Config, analytic=None, proto=None) -> tuple[dict, object, ob
     report: dict = {}
     passed = True
     for key, (name, unit) in SIGNALS.items():
-        m = compare_signal(t, analytic[name], proto[name], t_first, t_second)
+        m = compare_signal(t, analytic[name], proto[name], t_first, t_second,
+                           passage_time(config.hoist, config.scenario))
         m["unit"] = unit
         checks = {k: m[k if k != "peak_error" else "peak_error"] for k in TARGETS[key]}
         m["pass"] = bool(all(abs(checks[k]) <= lim for k, lim in TARGETS[key].items()))
@@ -109,7 +111,9 @@ def compare(config: Config, analytic=None, proto=None) -> tuple[dict, object, ob
     ev = proto.meta["events"]
     report["contact_lost"] = ev["contact_lost"]
     report["contact_losses"] = ev["contact_losses"]
+    report["rim_bounces"] = ev["rim_bounces"]
     report["min_roller_force_n"] = ev["min_roller_force_n"]
+    report["min_tyre_force_n"] = ev["min_tyre_force_n"]
     report["min_roller_force_analytic_n"] = float(analytic["roller_force"].min())
     report["differences"] = _differences(config, analytic, proto)
     report["warnings"] = proto.meta["warnings"]

@@ -12,7 +12,7 @@ import pytest
 from hoist_mj import prototype, statespace, validate
 from hoist_mj.params import default_config, with_overrides
 
-SHORT = {"scenario.duration": 3.0}  # both shoe pairs pass the fault by 1.39 s
+SHORT = {"scenario.duration": 4.0}  # all shoes pass the fault by 1.39 s; 2.6 s of free response
 
 
 @pytest.fixture(scope="module")
@@ -199,7 +199,7 @@ def test_validation_targets_short_default(short_runs):
     report, _, _ = validate.compare(c, an, pr)
     _check_targets(report)
     assert not report["contact_lost"]
-    assert report["min_roller_force_n"] > 0
+    assert report["min_tyre_force_n"] > 0
 
 
 USER_SCENARIOS = {
@@ -244,9 +244,9 @@ def test_contact_loss_is_detected_with_when_which_how_long(cfg):
     an = statespace.simulate(c)
     ev = res.meta["events"]
     assert ev["contact_lost"] and ev["min_roller_force_n"] == 0.0
-    # Skip rim bounces of a tick or two right after the envelope's slope break
-    # (the 1 kg rim is kicked sideways at ~4.6 m/s): the tyre has no such mass.
-    first = next(e for e in ev["contact_losses"] if e["duration_s"] > 0.005)
+    # Rim bounces (a tick or two after the envelope's slope break) are listed apart.
+    first = ev["contact_losses"][0]
+    assert first["duration_s"] > prototype.RIM_BOUNCE_MAX_S
     shoe_an, t_an = None, np.inf
     for j in range(4):
         neg = np.flatnonzero(an["roller_force"][:, j] < 0)
