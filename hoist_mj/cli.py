@@ -200,6 +200,34 @@ def _simulate_args(p) -> None:
     p.add_argument("--controller", metavar="NAME", default="fuzzy_skyhook", help="controller (default: fuzzy_skyhook)")
 
 
+def cmd_render(args) -> int:
+    import os
+    # MuJoCo picks its GL backend when it is first imported: choose an
+    # offscreen one (EGL, or what the user set, e.g. MUJOCO_GL=osmesa) first.
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from .render import render
+
+    cfg = _config(args)
+    name = _controller_names(args.controller)[0]
+    out = Path(args.file) if args.file else Path(args.out) / f"{name}.gif"
+    bar = Progress(f"render {name}", enabled=not args.json)
+    info = render(cfg, out, controller=name, fps=args.fps, exaggeration=args.exaggeration, width=args.width,
+                  height=args.height, progress=bar)
+    bar.close()
+    print(_dump(info) if args.json else f"Wrote {info['file']}: {info['frames']} frames at {info['fps']:g} fps, "
+          f"t = {info['t_start_s']:.2f}-{info['t_end_s']:.2f} s, lateral motion x{info['exaggeration']:g}")
+    return 0
+
+
+def _render_args(p) -> None:
+    p.add_argument("--controller", metavar="NAME", default="fuzzy_skyhook", help="controller (default: fuzzy_skyhook)")
+    p.add_argument("--file", metavar="FILE", help="animation file, .gif or .mp4 (default: OUT/<controller>.gif)")
+    p.add_argument("--fps", type=float, default=25.0, help="frames per second of simulated time (default 25)")
+    p.add_argument("--exaggeration", type=float, default=30.0, help="lateral exaggeration (default 30)")
+    p.add_argument("--width", type=int, default=480, help="frame width, px")
+    p.add_argument("--height", type=int, default=360, help="frame height, px")
+
+
 def cmd_view(args) -> int:
     import os
     import shutil
@@ -228,6 +256,8 @@ COMMANDS = {
                  _simulate_args),
     "analytic": (cmd_analytic, "run the analytic state-space model on the scenario (Figs 3-4)", "out/analytic",
                  None),
+    "render": (cmd_render, "render an animation of the container passing the fault (offscreen)", "out/render",
+               _render_args),
     "view": (cmd_view, "open a rerun recording (.rrd) in the viewer, or say how to open it elsewhere", None,
              lambda p: p.add_argument("file", metavar="FILE.rrd", help="recording written with --rerun")),
     "damper": (cmd_damper, "MR damper loops and the inverse-model check (Figs 9-10, 14)", "out/damper",

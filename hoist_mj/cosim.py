@@ -26,6 +26,7 @@ from controllers import Controller, Observation
 from controllers import make as make_controller
 
 from . import mr_damper
+from .guide import shoe_excitation
 from .errors import ControllerError, SimulationError
 from .params import Config
 from .plant import SIGNAL_UNITS
@@ -66,7 +67,8 @@ def _check_currents(currents, controller: Controller, tick: int, t: float) -> np
 
 
 def run(config: Config, controller: Controller | str, plant=None, *, plant_kind: str = "prototype",
-        progress: Callable[[int, int], None] | None = None) -> SimResult:
+        progress: Callable[[int, int], None] | None = None,
+        observer: Callable[[int, object], None] | None = None) -> SimResult:
     """Run one controller on one scenario and record every signal.
 
     Parameters
@@ -75,6 +77,9 @@ def run(config: Config, controller: Controller | str, plant=None, *, plant_kind:
     controller : a :class:`controllers.Controller` or a registry name (``controllers.NAMES``).
     plant : an existing plant to reuse (it is reset); else one of ``plant_kind`` is built.
     progress : optional ``callback(tick, n_ticks)``, called every 100 ticks.
+    observer : optional ``callback(tick, plant)`` at every tick, after the forces
+        are set and before the plant advances (e.g. to keep joint positions for
+        an animation).
 
     Returns
     -------
@@ -110,7 +115,8 @@ def run(config: Config, controller: Controller | str, plant=None, *, plant_kind:
             rec[name][k] = getattr(r, name)
         rec["current"][k] = cur if fitted else zero
         rec["damper_force"][k] = force
-        rec["guide_x"][k] = plant.guide_excitation()
+        if observer is not None:
+            observer(k, plant)
         if k < n - 1:
             try:
                 plant.advance()
@@ -120,6 +126,8 @@ def run(config: Config, controller: Controller | str, plant=None, *, plant_kind:
         if progress is not None and k % 100 == 0:
             progress(k, n - 1)
     wall = time.perf_counter() - wall0
+    # The guide excitation is known in advance: sample it once, not per tick.
+    rec["guide_x"] = shoe_excitation(rec["t"], config.hoist, config.scenario)[0]
     meta = {"controller": controller.name, "plant": type(plant).__name__, "wall_time_s": wall,
             "ticks": n - 1, "control_period_s": config.scenario.control_period,
             "physics_substeps": config.scenario.substeps}
