@@ -95,11 +95,12 @@ def cmd_damper(args) -> int:
 
 # --------------------------------------------------------------------------- progress
 class Progress:
-    """A one-line progress bar with time left, on stderr (silent when not a terminal and quiet)."""
+    """A one-line progress bar with time left, on stderr; silent when stderr is not a terminal."""
 
     def __init__(self, label: str, enabled: bool = True):
         import time
-        self.label, self.enabled, self._t0, self._time = label, enabled, time.perf_counter(), time.perf_counter
+        self.label, self._t0, self._time = label, time.perf_counter(), time.perf_counter
+        self.enabled = enabled and sys.stderr.isatty()
 
     def __call__(self, done: int, total: int) -> None:
         if not self.enabled or total <= 0:
