@@ -378,7 +378,9 @@ def executor(spec: ExecutorSpec) -> Iterator[cf.Executor]:
         ex.shutdown(wait=True, cancel_futures=True)
 
 
-def _noop() -> int:
+def _warm() -> int:
+    # Import what a case needs (MuJoCo, SciPy, the controllers) so no case pays for it.
+    from . import cosim, prototype, statespace  # noqa: F401
     return os.getpid()
 
 
@@ -386,7 +388,7 @@ def warm_up(ex: cf.Executor, n: int) -> None:
     """Start the workers (process spawn, imports) before timing anything."""
     if isinstance(ex, SerialExecutor):
         return
-    for f in [ex.submit(_noop) for _ in range(n)]:
+    for f in [ex.submit(_warm) for _ in range(n)]:
         f.result()
 
 
@@ -543,7 +545,8 @@ def _infra_failure(case: Case, exc: BaseException) -> dict:
 def run_sweep(cases: Sequence[Case], out: str | Path, spec: ExecutorSpec | None = None, *,
               resume: bool = False, retry_failed: bool = False, progress: bool = True,
               grid_keys: Sequence[str] | None = None, label: str = "sweep", max_pool_restarts: int = 2,
-              on_executor: Callable[[cf.Executor], None] | None = None) -> SweepResult:
+              on_executor: Callable[[cf.Executor], None] | None = None,
+              pool: cf.Executor | None = None) -> SweepResult:
     """Run ``cases``, recording each as it finishes in ``out``; return all records.
 
     Parameters
@@ -559,6 +562,10 @@ def run_sweep(cases: Sequence[Case], out: str | Path, spec: ExecutorSpec | None 
         is restarted this many times for the cases it lost; after that they
         are recorded as failed.
     on_executor : called with the executor once it is up (tests use it to kill a worker).
+    pool : an executor that is already running (e.g. warmed up, or your own
+        ``distributed.Client(...).get_executor()``); it is used as is and not
+        shut down, ``spec`` then only labels the run.  A broken pool cannot be
+        restarted: its lost cases are recorded as failed.
 
     ``KeyboardInterrupt`` cancels the cases not started, keeps every finished
     one and propagates.
@@ -601,7 +608,7 @@ def run_sweep(cases: Sequence[Case], out: str | Path, spec: ExecutorSpec | None 
             restarts = 0
             while pending:
                 lost: list[Case] = []
-                with executor(spec) as ex:
+                with (contextlib.nullcontext(pool) if pool is not None else executor(spec)) as ex:
                     if on_executor is not None:
                         on_executor(ex)
                     futs = {ex.submit(run_case, c): c for c in pending}
@@ -626,7 +633,7 @@ def run_sweep(cases: Sequence[Case], out: str | Path, spec: ExecutorSpec | None 
                 pending = []
                 if lost:
                     restarts += 1
-                    if restarts > max_pool_restarts:
+                    if restarts > max_pool_restarts or pool is not None:
                         for case in lost:
                             record(_infra_failure(case, RuntimeError(
                                 f"worker process died {restarts} times with this case in flight")), fh)

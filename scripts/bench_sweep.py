@@ -1,0 +1,91 @@
+"""Sweep throughput: cases per second serially, on 2 local processes and on a 2-worker LocalCluster.
+
+The cases are short prototype runs (no control, the paper's 8 s, a 12-point speed x step
+grid), so the number measures the engine and the executors around realistic
+work.  Each executor is started and warmed up (process spawn, imports) before
+the clock starts: a sweep of hundreds of cases pays that once, and it is
+reported separately (``startup_s``).  The executors are timed in interleaved
+rounds and the best round of each is kept: this machine's speed drifts with
+the host's load by up to 2x between runs, and interleaving makes the ratios
+robust to that.  Target (issue 5): 2 workers at least
+1.7x serial on a 2-core machine.
+
+    python scripts/bench_sweep.py          # prints one JSON object
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from hoist_mj import sweep
+from hoist_mj.params import default_config, with_overrides
+
+DURATION = 8.0  # s of simulated time per case: the paper's run
+# 12 cases: an even share for 2 workers.
+GRID = {"scenario.speed": [7.0, 8.0, 9.0, 10.0], "fault.height": [0.01, 0.015, 0.02]}
+ROUNDS = 3
+TARGET_RATIO = 1.7
+
+
+def _cases(plant: str):
+    base = with_overrides(default_config(), {"scenario.duration": DURATION})
+    return sweep.make_cases(base, GRID, ["none"], plant=plant)
+
+
+def _once(ex, spec, cases) -> float:
+    with tempfile.TemporaryDirectory() as tmp:
+        res = sweep.run_sweep(cases, Path(tmp), spec, progress=False, pool=ex)
+    bad = [r["error"] for r in res.records if r["status"] != "ok"]
+    if bad:
+        raise RuntimeError(f"benchmark case failed: {bad[0]}")
+    return res.wall_time_s
+
+
+def measure(plant: str = "prototype", rounds: int = ROUNDS) -> dict:
+    """Throughput of each executor (cases/s, best of ``rounds``) and the ratios to serial.
+
+    The executors are all started (and warmed up) first, then timed in
+    interleaved rounds, so a change in the machine's load hits all of them
+    alike; the best round of each is the estimate least disturbed by other load.
+    """
+    cases = _cases(plant)
+    specs = {"serial": (sweep.ExecutorSpec(workers=1), 1), "processes_2": (sweep.ExecutorSpec(workers=2), 2),
+             "dask_local_2": (sweep.ExecutorSpec(dask_local=2), 2)}
+    out: dict = {"plant": plant, "case_duration_s": DURATION, "cases": len(cases), "rounds": rounds}
+    times: dict[str, list[float]] = {}
+    with contextlib.ExitStack() as stack:
+        pools = {}
+        for name, (spec, n) in specs.items():
+            t0 = time.perf_counter()
+            try:
+                ex = stack.enter_context(sweep.executor(spec))
+            except ValueError as exc:  # dask.distributed not installed
+                out[name] = {"error": str(exc)}
+                continue
+            sweep.warm_up(ex, n)
+            pools[name] = (ex, spec)
+            out[name] = {"startup_s": time.perf_counter() - t0}
+        sweep.run_case(cases[0])  # the serial executor is this process: warm its imports too
+        for _ in range(rounds):
+            for name, (ex, spec) in pools.items():
+                times.setdefault(name, []).append(_once(ex, spec, cases))
+    for name, ts in times.items():
+        out[name].update(seconds=ts, cases_per_s=len(cases) / min(ts),
+                         cases_per_s_median=len(cases) / statistics.median(ts))
+    for name in ("processes_2", "dask_local_2"):
+        if "cases_per_s" in out.get(name, {}):
+            out[f"ratio_{name}"] = out[name]["cases_per_s"] / out["serial"]["cases_per_s"]
+            out[f"ratio_{name}_median"] = out[name]["cases_per_s_median"] / out["serial"]["cases_per_s_median"]
+    out["target_ratio"] = TARGET_RATIO
+    return out
+
+
+if __name__ == "__main__":
+    res = measure(sys.argv[1] if len(sys.argv) > 1 else "prototype")
+    print(json.dumps(res, indent=2))
