@@ -201,6 +201,34 @@ def _simulate_args(p) -> None:
     p.add_argument("--controller", metavar="NAME", default="fuzzy_skyhook", help="controller (default: fuzzy_skyhook)")
 
 
+def cmd_validate(args) -> int:
+    from .validate import run_validation
+
+    cfg = _config(args)
+    runs: dict = {}
+    report = run_validation(cfg, args.out, keep_results=runs)
+    if args.rerun:
+        from .recording import write_recording
+        report["recording"] = str(write_recording(runs, cfg, args.rerun, args.exaggeration))
+    if args.json:
+        print(_dump(report))
+        return 0 if report["pass"] else 1
+    print("Prototype (MuJoCo) against the analytic model, no damper force:")
+    print(f"  {'signal':13s} {'NRMSE':>8s} {'peak err':>9s} {'f analytic':>11s} {'f prototype':>12s}  target met")
+    for key in ("displacement", "acceleration"):
+        r = report[key]
+        print(f"  {key:13s} {100 * r['nrmse']:7.2f}% {100 * r['peak_error']:8.2f}% {r['freq_analytic_hz']:9.4f} Hz "
+              f"{r['freq_prototype_hz']:10.4f} Hz  {'yes' if r['pass'] else 'NO'}")
+    print(f"  contact lost: {report['contact_lost']}; lowest roller contact force {report['min_roller_force_n']:.0f} N"
+          f" (rim bounces <= 5 ms: {len(report['rim_bounces'])})")
+    print(f"Wrote {args.out}/validation.json, displacement.png, acceleration.png")
+    return 0 if report["pass"] else 1
+
+
+def _validate_args(p) -> None:
+    _rerun_arg(p)
+
+
 def cmd_render(args) -> int:
     import os
     # MuJoCo picks its GL backend when it is first imported: choose an
@@ -255,6 +283,8 @@ COMMANDS = {
                 "out/compare", _compare_args),
     "simulate": (cmd_simulate, "run one controller on the scenario and write its signals", "out/simulate",
                  _simulate_args),
+    "validate": (cmd_validate, "cross-check the MuJoCo prototype against the analytic model (Figs 6-7)",
+                 "out/validate", _validate_args),
     "analytic": (cmd_analytic, "run the analytic state-space model on the scenario (Figs 3-4)", "out/analytic",
                  None),
     "render": (cmd_render, "render an animation of the container passing the fault (offscreen)", "out/render",

@@ -24,6 +24,7 @@ import numpy as np
 from . import prototype, statespace
 from .guide import first_contact_time, passage_time
 from .params import Config, config_to_dict
+from .signals import json_default
 
 TARGETS = {
     "displacement": {"nrmse": 0.02, "peak_error": 0.10, "freq_error": 0.01},
@@ -166,7 +167,7 @@ def _plot(path: Path, t, ref, test, label: str, unit: str, window: tuple[float, 
     plt.close(fig)
 
 
-def run_validation(config: Config, out_dir) -> dict:
+def run_validation(config: Config, out_dir, keep_results: dict | None = None) -> dict:
     """Run both models, write ``displacement.png``, ``acceleration.png`` and
     ``validation.json`` into ``out_dir`` and return the validation dict.
 
@@ -178,19 +179,14 @@ def run_validation(config: Config, out_dir) -> dict:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     report, analytic, proto = compare(config)
+    if keep_results is not None:  # the caller wants the runs too (e.g. for a recording)
+        keep_results.update(analytic=analytic, prototype=proto)
     window = tuple(report["impact_window_s"])
     titles = {"displacement": "Container lateral displacement at the CoM (cf. paper Fig 6)",
               "acceleration": "Container lateral acceleration at the CoM (cf. paper Fig 7)"}
     for key, (name, unit) in SIGNALS.items():
         _plot(out / f"{key}.png", analytic.t, analytic[name], proto[name], key, unit, window, titles[key])
     report["figures"] = [f"{key}.png" for key in SIGNALS]
-    (out / "validation.json").write_text(json.dumps(report, indent=2, default=_jsonable))
+    (out / "validation.json").write_text(json.dumps(report, indent=2, default=json_default))
     return report
 
-
-def _jsonable(obj):
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
