@@ -131,7 +131,6 @@ def run(config: Config, controller: Controller | str, plant=None, *, plant_kind:
     meta = {"controller": controller.name, "plant": type(plant).__name__, "wall_time_s": wall,
             "ticks": n - 1, "control_period_s": config.scenario.control_period,
             "physics_substeps": config.scenario.substeps}
-    events = getattr(plant, "events", None)
-    if events is not None:
-        meta["events"] = events() if callable(events) else events
+    if hasattr(plant, "events"):
+        meta["events"] = plant.events(rec)
     return SimResult(rec, {k: SIGNAL_UNITS[k] for k in rec}, meta)

@@ -91,3 +91,6 @@ class Plant(Protocol):
 
     def guide_excitation(self) -> np.ndarray:
         """Guide-face displacement seen by each roller now (m, lab x)."""
+
+    def events(self, signals: dict) -> dict:
+        """What happened in a run with these recorded signals (contact losses, ...), JSON-able."""

@@ -498,10 +498,13 @@ class Prototype:
         return {mujoco.mjtWarning(i).name: int(self.data.warning[i].number)
                 for i in range(int(mujoco.mjtWarning.mjNWARNING)) if self.data.warning[i].number}
 
-    def events(self, n: int | None = None) -> dict:
-        """Contact losses, end-stop hits and energy runaway over the recorded ticks."""
-        sig = self.signals(n)
-        return detect_events(sig, self.config)
+    def events(self, signals: dict | None = None) -> dict:
+        """Contact losses, end-stop hits and energy runaway of a run.
+
+        ``signals``: a run's recorded signals (e.g. the control loop's); by
+        default the plant's own history up to the present tick.
+        """
+        return detect_events(self.signals() if signals is None else signals, self.config)
 
 
 # ------------------------------------------------------------------ events

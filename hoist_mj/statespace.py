@@ -190,6 +190,14 @@ class AnalyticPlant:
         if not np.all(np.isfinite(self.x)):
             raise FloatingPointError(f"analytic model diverged at t = {self.time:.4f} s (non-finite state)")
 
+    def events(self, signals: dict) -> dict:
+        """What the linear model can say about contact: a bilateral spring never
+        lets go, so a negative roller force marks where a real roller would lift off."""
+        f = signals["roller_force"]
+        lifted = np.nonzero((f < 0).any(axis=0))[0]
+        return {"contact_lost": bool(len(lifted)), "shoes_in_tension": [int(i) + 1 for i in lifted],
+                "min_roller_force_n": float(f.min())}
+
     def read(self) -> PlantReadings:
         hoist = self.config.hoist
         q, qd = self.x[:N_Q], self.x[N_Q:]
