@@ -43,6 +43,7 @@ import concurrent.futures as cf
 import contextlib
 import csv
 import dataclasses
+import functools
 import hashlib
 import io
 import itertools
@@ -104,6 +105,23 @@ def _normalise(key: str, value: Any) -> Any:
     return value
 
 
+@functools.lru_cache(maxsize=1)
+def code_version() -> str:
+    """Hash of the simulation's source (``hoist_mj``, ``controllers``, ``models``): part of every case key.
+
+    A result computed by other code is another result: ``resume`` must not
+    reuse it, and a cluster worker with another install must not answer for
+    this one (:func:`run_case` refuses the case).
+    """
+    root = Path(__file__).resolve().parent.parent
+    h = hashlib.sha256()
+    for folder, pattern in (("hoist_mj", "*.py"), ("controllers", "*.py"), ("models", "*.xml")):
+        for p in sorted((root / folder).glob(pattern)):
+            h.update(p.name.encode())
+            h.update(p.read_bytes())
+    return h.hexdigest()[:12]
+
+
 def _canonical(obj: Any) -> str:
     # json.dumps writes floats with repr: two inputs that differ in any digit differ here.
     return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=True)
@@ -114,14 +132,15 @@ class Case:
     """One run: ``base`` (nested config dict) + ``overrides`` + controller, on a plant.
 
     ``overrides`` is a tuple of ``(dotted key, value)`` pairs in grid order.
-    ``key`` is a hash of all inputs (base included, so resuming with another
-    ``--config`` does not reuse old results).
+    ``key`` is a hash of all inputs: base included (resuming with another
+    ``--config`` does not reuse old results) and the code (``code_version``).
     """
 
     base: dict
     overrides: tuple
     controller: str
     plant: str = "prototype"
+    code: str = dataclasses.field(default_factory=code_version)
 
     def __hash__(self) -> int:
         return hash(self.key)
@@ -129,7 +148,8 @@ class Case:
     @property
     def key(self) -> str:
         text = _canonical({"base": self.base, "overrides": sorted([k, v] for k, v in self.overrides),
-                           "controller": self.controller, "plant": self.plant, "record": RECORD_VERSION})
+                           "controller": self.controller, "plant": self.plant, "record": RECORD_VERSION,
+                           "code": self.code})
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def label(self) -> str:
@@ -251,8 +271,11 @@ def run_case(case: Case) -> dict:
     t0 = time.perf_counter()
     rec: dict[str, Any] = {"key": case.key, "overrides": [list(kv) for kv in case.overrides],
                            "controller": case.controller, "plant": case.plant, "base": case.base,
-                           "worker": f"{socket.gethostname()}:{os.getpid()}"}
+                           "worker": f"{socket.gethostname()}:{os.getpid()}", "code": case.code}
     try:
+        if code_version() != case.code:
+            raise RuntimeError(f"this worker runs hoist-mj code {code_version()}, the sweep was set up with "
+                               f"{case.code}: install the same hoist-mj version on every worker")
         from . import cosim
         from .metrics import summarize
         from .params import config_from_dict
@@ -315,6 +338,7 @@ class ExecutorSpec:
     workers: int | None = None
     dask_local: int | None = None
     dask_address: str | None = None
+    connect_timeout: float = 20.0  # s to wait for a remote scheduler
 
     def __post_init__(self) -> None:
         chosen = [n for n, v in (("workers", self.workers), ("dask_local", self.dask_local),
@@ -353,7 +377,7 @@ def executor(spec: ExecutorSpec) -> Iterator[cf.Executor]:
         else:
             cluster = None
             try:
-                client = Client(spec.dask_address, timeout="20s")
+                client = Client(spec.dask_address, timeout=f"{spec.connect_timeout}s")
             except (OSError, TimeoutError) as exc:
                 raise ValueError(f"--dask {spec.dask_address}: cannot reach the scheduler ({exc})") from None
         try:
@@ -538,7 +562,7 @@ class SweepResult:
 
 def _infra_failure(case: Case, exc: BaseException) -> dict:
     return {"key": case.key, "overrides": [list(kv) for kv in case.overrides], "controller": case.controller,
-            "plant": case.plant, "base": case.base, "worker": "", "status": "failed", "metrics": {},
+            "plant": case.plant, "base": case.base, "worker": "", "code": case.code, "status": "failed", "metrics": {},
             "events": None, "error": f"executor: {type(exc).__name__}: {exc}", "wall_time_s": float("nan")}
 
 
@@ -583,8 +607,9 @@ def run_sweep(cases: Sequence[Case], out: str | Path, spec: ExecutorSpec | None 
     if retry_failed:
         records = {k: r for k, r in records.items() if r["status"] == "ok"}
     if not resume:
-        for c in cases:  # a fresh sweep must not mix with an older one in the same folder
-            (out / "cases" / f"{c.key}.json").unlink(missing_ok=True)
+        # One folder, one sweep: a fresh run must not leave an older run's records for a later --resume.
+        for p in (out / "cases").glob("*.json"):
+            p.unlink()
     skipped = [c.key for c in cases if c.key in records]
     pending = [c for c in cases if c.key not in records]
     csv_path = out / "results.csv"

@@ -286,3 +286,31 @@ def test_a_prototype_case_matches_a_direct_prototype_run(tmp_path):
     want = summarize(cosim.run(cfg, "none", plant_kind="prototype"), cfg)
     assert rec["metrics"]["impact_peak"] == want["impact_peak"]
     assert float(sweep.read_results(tmp_path / "results.csv")[0]["impact_peak"]) == want["impact_peak"]
+
+
+def test_dask_scheduler_address_runs_the_sweep_there(small_cases, serial_table, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    import logging
+
+    # A scheduler started outside the sweep, as a real cluster's would be.
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, dashboard_address=None,
+                                  silence_logs=logging.ERROR) as cluster:
+        spec = sweep.ExecutorSpec(dask_address=cluster.scheduler_address)
+        assert spec.describe() == f"Dask scheduler {cluster.scheduler_address}"
+        sweep.run_sweep(small_cases, tmp_path, spec, progress=False)
+        assert _table(tmp_path) == serial_table
+
+
+def test_unreachable_scheduler_is_a_clear_error(tmp_path, small_cases):
+    pytest.importorskip("distributed")
+    with pytest.raises(ValueError, match="cannot reach the scheduler"):
+        with sweep.executor(sweep.ExecutorSpec(dask_address="tcp://127.0.0.1:1", connect_timeout=1.0)):
+            pass
+
+
+def test_a_worker_with_other_code_refuses_the_case(tmp_path):
+    case = sweep.make_cases(SHORT, {"fault.height": [0.01]}, ["none"], plant="analytic")[0]
+    other = sweep.Case(case.base, case.overrides, case.controller, case.plant, code="0123456789ab")
+    assert other.key != case.key  # results of other code are other results: resume will not reuse them
+    rec = sweep.run_case(other)
+    assert rec["status"] == "failed" and "install the same hoist-mj version on every worker" in rec["error"]
