@@ -33,6 +33,8 @@ exact centroid (tests/test_controllers.py measures the two against each other).
 
 from __future__ import annotations
 
+import bisect
+
 import numpy as np
 
 from .base import CURRENT_MAX, CURRENT_MIN, Controller, Observation, check_positive
@@ -93,6 +95,12 @@ def triangles(peaks) -> np.ndarray:
     return np.stack([left, p, right], axis=1)
 
 
+def _segment(x: float, peaks) -> tuple[int, float]:
+    """Index k and position s in [0, 1] of ``x`` between peaks k and k + 1 (x within the peaks)."""
+    k = min(bisect.bisect_right(peaks, x) - 1, len(peaks) - 2)
+    return k, (x - peaks[k]) / (peaks[k + 1] - peaks[k])
+
+
 def _universe(peaks, step: float) -> np.ndarray:
     """Grid from the first to the last peak with every peak on it (else ``ValueError``)."""
     lo, hi = peaks[0], peaks[-1]
@@ -151,6 +159,8 @@ class FuzzySkyhook(Controller):
                 and np.allclose(self.i_sets[:-1, 2], self.i_sets[1:, 1])):
             raise ValueError("the exact centroid needs output sets whose feet are the neighbouring peaks")
         self._prepare_fast()
+        self._rules_list = self.rules.tolist()
+        self._intervals = list(zip(I_PEAKS[:-1], np.diff(I_PEAKS).tolist()))
         self._sim = None
 
     # Gains are properties so that tuning them on a live instance is checked and
@@ -162,6 +172,7 @@ class FuzzySkyhook(Controller):
     @v_gain.setter
     def v_gain(self, value: float) -> None:
         self._in_gain[0, 0] = check_positive("FuzzySkyhook", "v_gain", value, "(dimensionless)")
+        self._gains_py = (float(self._in_gain[0, 0]), float(self._in_gain[1, 0]))
 
     @property
     def vr_gain(self) -> float:
@@ -170,6 +181,7 @@ class FuzzySkyhook(Controller):
     @vr_gain.setter
     def vr_gain(self, value: float) -> None:
         self._in_gain[1, 0] = check_positive("FuzzySkyhook", "vr_gain", value, "(dimensionless)")
+        self._gains_py = (float(self._in_gain[0, 0]), float(self._in_gain[1, 0]))
 
     @property
     def out_gain(self) -> float:
@@ -177,7 +189,7 @@ class FuzzySkyhook(Controller):
 
     @out_gain.setter
     def out_gain(self, value: float) -> None:
-        self._out_gain = check_positive("FuzzySkyhook", "out_gain", value, "(dimensionless)")
+        self._out_gain = float(check_positive("FuzzySkyhook", "out_gain", value, "(dimensionless)"))
 
     # ------------------------------------------------------------- fast path
     def _prepare_fast(self) -> None:
@@ -276,8 +288,51 @@ class FuzzySkyhook(Controller):
         np.minimum(out, CURRENT_MAX, out=out)
         return out.item() if v_arr.ndim == 0 else out.reshape(v_arr.shape)
 
+    def current_point(self, v: float, vr: float) -> float:
+        """:meth:`current` for one damper in plain Python: the per-tick path.
+
+        numpy's per-call overhead dominates on four points (~50 µs a tick);
+        this walks only what can fire.  Inside the universes each input lies
+        between two neighbouring peaks with memberships (1 - s, s), so at most
+        four rules fire; the centroid is the same closed form as the vectorized
+        path (see ``_prepare_fast``), summed over the intervals that carry
+        activation.  The tests hold it to the vectorized evaluator.
+        """
+        gv, gr = self._gains_py  # Python floats: numpy scalars would make every operation ~10x slower
+        iv, sv = _segment(min(max(v * gv, V_PEAKS[0]), V_PEAKS[-1]), V_PEAKS)
+        ir, sr = _segment(min(max(vr * gr, VR_PEAKS[0]), VR_PEAKS[-1]), VR_PEAKS)
+        rules = self._rules_list
+        act = [0.0] * len(I_PEAKS)
+        for i_v, mu_v in ((iv, 1.0 - sv), (iv + 1, sv)):
+            if mu_v <= 0.0:
+                continue
+            for i_r, mu_r in ((ir, 1.0 - sr), (ir + 1, sr)):
+                if mu_r <= 0.0:
+                    continue
+                w = mu_v if mu_v < mu_r else mu_r
+                o = rules[i_r][i_v]
+                if w > act[o]:
+                    act[o] = w
+        area = moment = 0.0
+        for j, (p, length) in enumerate(self._intervals):
+            a, b = act[j], act[j + 1]
+            if a == 0.0 and b == 0.0:
+                continue
+            m = min(a, b, 0.5)
+            tent = m - m * m
+            fa, fb = a - 0.5 * a * a, b - 0.5 * b * b
+            ma = 0.5 * a - 0.5 * a * a + a * a * a / 6.0
+            mb = 0.5 * b - 0.5 * b * b + b * b * b / 6.0
+            area_j = fa + fb - tent
+            area += length * area_j
+            moment += length * (p * area_j + length * (ma + fb - mb - 0.5 * tent))
+        out = self._out_gain * moment / area
+        return CURRENT_MIN if out < CURRENT_MIN else CURRENT_MAX if out > CURRENT_MAX else float(out)
+
     def __call__(self, obs: Observation) -> np.ndarray:
-        return self.current(obs.v, obs.vr)
+        v, vr = obs.v.tolist(), obs.vr.tolist()
+        point = self.current_point
+        return np.array([point(v[0], vr[0]), point(v[1], vr[1]), point(v[2], vr[2]), point(v[3], vr[3])])
 
     # ---------------------------------------------------- scikit-fuzzy path
     def control_system(self):

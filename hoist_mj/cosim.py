@@ -105,8 +105,10 @@ def run(config: Config, controller: Controller | str, plant=None, *, plant_kind:
         obs = Observation.from_readings(r)
         cur = _check_currents(controller(obs), controller, k, r.t)
         if fitted:
-            d, dr = r.deflection, r.deflection_rate
-            force = np.array([_force(d[i], dr[i], cur[i]) for i in range(4)])
+            # Python floats: numpy scalar arithmetic would cost ~10x more per damper.
+            d, dr, c = r.deflection.tolist(), r.deflection_rate.tolist(), cur.tolist()
+            force = np.array([_force(d[0], dr[0], c[0]), _force(d[1], dr[1], c[1]),
+                              _force(d[2], dr[2], c[2]), _force(d[3], dr[3], c[3])])
         else:
             force = zero
         plant.set_damper_forces(force)

@@ -438,3 +438,18 @@ def test_pid_unreachable_force_saturates():
 def test_pid_rejects_bad_parameters(kwargs, match):
     with pytest.raises(ValueError, match=match):
         PIDSemiActive(**kwargs)
+
+
+def test_per_tick_point_evaluator_equals_vectorized_evaluator():
+    """The plain-Python path the loop uses is the same closed form as ``current``:
+    only round-off may separate them (1e-12 A)."""
+    from controllers.fuzzy_skyhook import FuzzySkyhook
+
+    rng = np.random.default_rng(11)
+    v = rng.uniform(-0.2, 0.2, 3000)
+    vr = rng.uniform(-0.4, 0.4, 3000)
+    v[:6], vr[:6] = [0.0, 0.05, -0.1, 0.1, 0.0125, 0.3], [0.0, 0.1, -0.2, 0.2, -0.025, -0.5]
+    for gains in ((1.0, 1.0, 1.0), (2.0, 2.0, 1.0), (6.0, 4.0, 1.2)):
+        f = FuzzySkyhook(*gains)
+        point = np.array([f.current_point(a, b) for a, b in zip(v.tolist(), vr.tolist())])
+        np.testing.assert_allclose(point, f.current(v, vr), rtol=0, atol=1e-12)
