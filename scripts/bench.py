@@ -12,7 +12,15 @@ wall time; best of ``--repeat`` runs (the least disturbed by other load).
 * ``bare_physics``: ``mj_step(m, d, n)`` over the same number of physics steps
   on the same compiled model, no Python in the loop;
 * ``prototype_loop``: the plant's per-tick ``advance()`` loop alone (no build,
-  no post-processing): what a control loop pays for the physics.
+  no post-processing): what a control loop pays for the physics;
+* ``cosim``: the 8 s ``fuzzy_skyhook`` co-simulation (``hoist_mj.cosim.run``:
+  observation, controller, damper model, actuation, recording) at the physics
+  step the validation uses, against ``bare_physics`` on the same model:
+  ``cosim_over_bare_physics`` = cosim wall time / bare wall time (target <= 2);
+* ``recording``: the same run plus writing its rerun recording, against the run
+  alone (``recording_overhead`` = added fraction, target <= 0.2);
+* ``fuzzy``: ``scripts/bench_fuzzy.py`` (fast evaluator vs scikit-fuzzy);
+* ``sweep``: ``scripts/bench_sweep.py`` (cases per second, serial vs 2 workers).
 """
 
 from __future__ import annotations
@@ -73,10 +81,61 @@ def bench_prototype_loop(cfg: Config, repeat: int) -> dict:
     return {"prototype_loop_wall_s": wall, "prototype_loop_real_time_factor": cfg.scenario.duration / wall}
 
 
+def bench_cosim(cfg: Config, repeat: int) -> dict:
+    import controllers
+    from hoist_mj import cosim
+
+    plant = prototype.Prototype(cfg)
+    ctl = controllers.make("fuzzy_skyhook", cfg)
+    wall = _best(lambda: cosim.run(cfg, ctl, plant), repeat)
+    return {"cosim_wall_s": wall, "cosim_real_time_factor": cfg.scenario.duration / wall}
+
+
+def bench_recording(cfg: Config, repeat: int) -> dict:
+    import tempfile
+
+    import controllers
+    from hoist_mj import cosim
+    from hoist_mj.recording import write_recording
+
+    plant = prototype.Prototype(cfg)
+    ctl = controllers.make("fuzzy_skyhook", cfg)
+    with tempfile.TemporaryDirectory() as tmp:
+        def run_and_record() -> None:
+            write_recording({"fuzzy_skyhook": cosim.run(cfg, ctl, plant)}, cfg, f"{tmp}/run.rrd")
+
+        # Measured side by side, alternating, so both see the same machine load.
+        alone = _best(lambda: cosim.run(cfg, ctl, plant), repeat)
+        recorded = _best(run_and_record, repeat)
+    return {"recording_run_wall_s": recorded, "recording_overhead": recorded / alone - 1.0}
+
+
+def _script_module(name: str):
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location(name, Path(__file__).with_name(f"{name}.py"))
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def bench_fuzzy(cfg: Config, repeat: int) -> dict:
+    return _script_module("bench_fuzzy").measure()
+
+
+def bench_sweep(cfg: Config, repeat: int) -> dict:
+    return _script_module("bench_sweep").measure()
+
+
 BENCHMARKS: dict[str, Callable[[Config, int], dict]] = {
     "bare_physics": bench_bare_physics,
     "prototype": bench_prototype,
     "prototype_loop": bench_prototype_loop,
+    "cosim": bench_cosim,
+    "recording": bench_recording,
+    "fuzzy": bench_fuzzy,
+    "sweep": bench_sweep,
 }
 
 
@@ -85,16 +144,22 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--config", default=None, help="TOML configuration (default: built-in defaults)")
     ap.add_argument("--repeat", type=int, default=5, help="runs per benchmark, best kept (default: %(default)s)")
     ap.add_argument("--json", action="store_true", help="print one JSON object as the last line")
+    ap.add_argument("--only", metavar="A,B", help=f"run only these benchmarks ({', '.join(BENCHMARKS)})")
     args = ap.parse_args(argv)
     cfg = load_config(args.config)
     results: dict = {"mujoco_version": mujoco.__version__, "python": platform.python_version(),
                      "duration_s": cfg.scenario.duration, "physics_timestep_s": cfg.scenario.physics_timestep}
+    wanted = set(args.only.split(",")) if args.only else set(BENCHMARKS)
+    wanted |= {"bare_physics", "prototype", "prototype_loop"}  # the reference every ratio needs
     for name, fn in BENCHMARKS.items():
-        results.update(fn(cfg, args.repeat))
+        if name in wanted:
+            results.update(fn(cfg, args.repeat))
     results["prototype_over_bare_physics"] = (results["prototype_real_time_factor"]
                                               / results["bare_physics_real_time_factor"])
     results["prototype_loop_over_bare_physics"] = (results["prototype_loop_real_time_factor"]
                                                    / results["bare_physics_real_time_factor"])
+    if "cosim_wall_s" in results:
+        results["cosim_over_bare_physics"] = results["cosim_wall_s"] / results["bare_physics_wall_s"]
     width = max(len(k) for k in results)
     for key, value in results.items():
         print(f"{key:<{width}}  {value:.4g}" if isinstance(value, float) else f"{key:<{width}}  {value}")

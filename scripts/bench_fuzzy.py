@@ -84,8 +84,14 @@ def measure(n_skfuzzy: int = 60, n_fast: int = 2000, seed: int = 0) -> dict:
     blocks = [(v[i:i + 4], vr[i:i + 4]) for i in range(0, n4, 4)]
     fast_call4 = _best_of(lambda: [ctrl.current(a, b) for a, b in blocks], 5) / len(blocks)
     fast_eval_loop = fast_call4 / 4
+    # The per-tick path of the co-simulation (plain Python, one damper per call).
+    point_eval = _best_of(lambda: [ctrl.current_point(a, b) for a, b in pairs], 5) / len(pairs)
+    point_ref = np.array([ctrl.current_point(a, b) for a, b in zip(vs.tolist(), vrs.tolist())])
+    max_diff = max(max_diff, float(np.max(np.abs(point_ref - ref))))
 
     return {
+        "fuzzy_speedup_vs_skfuzzy_point": skfuzzy_eval / point_eval,
+        "fast_point_eval_s": point_eval,
         "fuzzy_speedup_vs_skfuzzy": skfuzzy_eval / fast_eval,
         "fuzzy_speedup_vs_skfuzzy_loop": skfuzzy_eval / fast_eval_loop,
         "skfuzzy_eval_s": skfuzzy_eval,
@@ -112,6 +118,8 @@ def main(argv=None) -> None:
     print(f"fast evaluator, 1 point per call:     {r['fast_eval_s'] * 1e6:9.2f} us / evaluation")
     print(f"fast evaluator, 4 points per call:    {r['fast_eval_loop_s'] * 1e6:9.2f} us / evaluation "
           f"({r['fast_call4_s'] * 1e6:.2f} us / call)")
+    print(f"per-tick point evaluator (loop path): {r['fast_point_eval_s'] * 1e6:9.2f} us / evaluation "
+          f"(speedup {r['fuzzy_speedup_vs_skfuzzy_point']:.0f} x)")
     print(f"speedup (1 point per call):           {r['fuzzy_speedup_vs_skfuzzy']:9.0f} x   (target >= 1000 x)")
     print(f"speedup (4 points per call):          {r['fuzzy_speedup_vs_skfuzzy_loop']:9.0f} x")
     print(f"max |I_fast - I_skfuzzy|:             {r['max_abs_diff_A']:9.2e} A   (required < 1e-3 A)")
