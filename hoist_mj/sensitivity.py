@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
@@ -461,8 +462,12 @@ def cmd_sensitivity(args) -> int:
     if getattr(args, "retry_failed", False) and not args.resume:
         raise ValueError("--retry-failed needs --resume")
     out = Path(args.out)
-    res = run_sensitivity(cfg, out, parameters=params, factors=factors, plant=args.plant,
-                          spec=sweep.spec_from_args(args), resume=args.resume, progress=not args.json)
+    try:
+        res = run_sensitivity(cfg, out, parameters=params, factors=factors, plant=args.plant,
+                              spec=sweep.spec_from_args(args), resume=args.resume, progress=not args.json)
+    except KeyboardInterrupt:
+        print(sweep.interrupted_hint(out), file=sys.stderr)
+        raise
     failures = [r for r in res.sweep.records if r["status"] != "ok"]
     if args.json:
         print(json.dumps({"parameters": res.table, "comparison": res.comparison,

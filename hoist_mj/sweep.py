@@ -768,6 +768,11 @@ def format_rows(result: SweepResult, grid_keys: Sequence[str], limit: int = 40) 
     return "\n".join(lines)
 
 
+def interrupted_hint(out: Path) -> str:
+    n = len(load_records(out))
+    return f"{n} finished case(s) kept in {out}/cases; rerun the same command with --resume to finish"
+
+
 def cmd_sweep(args) -> int:
     """``hoist-mj sweep``: exit 0 when every case ran, 1 when some failed (the table is complete either way)."""
     base = load_config(args.config)
@@ -783,8 +788,12 @@ def cmd_sweep(args) -> int:
     cases = make_cases(base, grid, controllers, plant)
     spec = spec_from_args(args)
     out = Path(args.out)
-    res = run_sweep(cases, out, spec, resume=args.resume, retry_failed=args.retry_failed,
-                    progress=not args.json, grid_keys=list(grid))
+    try:
+        res = run_sweep(cases, out, spec, resume=args.resume, retry_failed=args.retry_failed,
+                        progress=not args.json, grid_keys=list(grid))
+    except KeyboardInterrupt:
+        print(interrupted_hint(out), file=sys.stderr)
+        raise
     fig = heatmap(res, grid, out / "heatmap_rms_reduction.png")
     summary = {"grid": grid, "controllers": controllers, "added_baseline": added, "plant": plant,
                "executor": res.executor, "cases": len(res.cases), "ran": len(res.executed),
