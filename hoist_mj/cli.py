@@ -257,6 +257,26 @@ def _render_args(p) -> None:
     p.add_argument("--height", type=int, default=360, help="frame height, px")
 
 
+def cmd_sweep(args) -> int:
+    from . import sweep
+    return sweep.cmd_sweep(args)
+
+
+def cmd_sensitivity(args) -> int:
+    from . import sensitivity
+    return sensitivity.cmd_sensitivity(args)
+
+
+def _sweep_args(p) -> None:
+    from . import sweep
+    sweep.add_sweep_arguments(p)
+
+
+def _sensitivity_args(p) -> None:
+    from . import sensitivity
+    sensitivity.add_sensitivity_arguments(p)
+
+
 def cmd_view(args) -> int:
     import os
     import shutil
@@ -287,6 +307,10 @@ COMMANDS = {
                  "out/validate", _validate_args),
     "analytic": (cmd_analytic, "run the analytic state-space model on the scenario (Figs 3-4)", "out/analytic",
                  None),
+    "sensitivity": (cmd_sensitivity, "one-at-a-time sensitivity of the first-impact peak (the paper's Fig 8)",
+                    "out/sensitivity", _sensitivity_args),
+    "sweep": (cmd_sweep, "run a grid of cases (parameters x controllers) locally or on a Dask cluster",
+              "out/sweep", _sweep_args),
     "render": (cmd_render, "render an animation of the container passing the fault (offscreen)", "out/render",
                _render_args),
     "view": (cmd_view, "open a rerun recording (.rrd) in the viewer, or say how to open it elsewhere", None,
