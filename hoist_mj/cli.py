@@ -257,6 +257,22 @@ def _render_args(p) -> None:
     p.add_argument("--height", type=int, default=360, help="frame height, px")
 
 
+def cmd_figures(args) -> int:
+    from .figures import make_all
+
+    cfg = _config(args)
+    bar = Progress("figures", enabled=not args.json)
+    info = make_all(cfg, Path(args.out), plant=args.plant, progress=bar)
+    bar.close()
+    if args.json:
+        print(_dump(info))
+        return 0
+    print(f"Wrote {len(info['figures'])} figures and the gallery {info['gallery']}")
+    if info["missing"]:
+        print("Missing: " + ", ".join(info["missing"]))
+    return 0 if not info["missing"] else 1
+
+
 def cmd_sweep(args) -> int:
     from . import sweep
     return sweep.cmd_sweep(args)
@@ -298,25 +314,27 @@ def cmd_view(args) -> int:
 
 
 COMMANDS = {
-    # name: (function, one-line help, default out dir, extra-arguments hook)
+    # name: (function, one-line help, default out dir (None: runs nothing), extra-arguments hook)
     "compare": (cmd_compare, "run every controller on the scenario: the paper's Table 5 (Figs 18-20)",
                 "out/compare", _compare_args),
     "simulate": (cmd_simulate, "run one controller on the scenario and write its signals", "out/simulate",
                  _simulate_args),
     "validate": (cmd_validate, "cross-check the MuJoCo prototype against the analytic model (Figs 6-7)",
                  "out/validate", _validate_args),
-    "analytic": (cmd_analytic, "run the analytic state-space model on the scenario (Figs 3-4)", "out/analytic",
-                 None),
     "sensitivity": (cmd_sensitivity, "one-at-a-time sensitivity of the first-impact peak (the paper's Fig 8)",
                     "out/sensitivity", _sensitivity_args),
     "sweep": (cmd_sweep, "run a grid of cases (parameters x controllers) locally or on a Dask cluster",
               "out/sweep", _sweep_args),
-    "render": (cmd_render, "render an animation of the container passing the fault (offscreen)", "out/render",
-               _render_args),
-    "view": (cmd_view, "open a rerun recording (.rrd) in the viewer, or say how to open it elsewhere", None,
-             lambda p: p.add_argument("file", metavar="FILE.rrd", help="recording written with --rerun")),
     "damper": (cmd_damper, "MR damper loops and the inverse-model check (Figs 9-10, 14)", "out/damper",
                lambda p: p.add_argument("--seed", type=int, default=0, help="random seed of the inverse check")),
+    "figures": (cmd_figures, "regenerate every figure matching the paper's, with a Markdown gallery", "out/figures",
+                _plant_arg),
+    "view": (cmd_view, "open a rerun recording (.rrd) in the viewer, or say how to open it elsewhere", None,
+             lambda p: p.add_argument("file", metavar="FILE.rrd", help="recording written with --rerun")),
+    "render": (cmd_render, "render an animation of the container passing the fault (offscreen)", "out/render",
+               _render_args),
+    "analytic": (cmd_analytic, "run the analytic state-space model on the scenario (Figs 3-4)", "out/analytic",
+                 None),
 }
 
 

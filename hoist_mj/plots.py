@@ -50,12 +50,41 @@ def time_series(runs: dict[str, SimResult], config: Config, signal: str, path: P
     return _save(fig, path)
 
 
+def small_multiples(runs: dict[str, SimResult], config: Config, signal: str, path: Path, ylabel: str,
+                    scale: float = 1.0, title: str = "", baseline: str = "none") -> Path:
+    """One panel per run, the baseline run drawn in grey behind each (Figs 18-19).
+
+    Overlaying six controllers on one axis hides them behind each other; small
+    multiples with a shared y axis keep every curve readable and comparable.
+    """
+    names = [n for n in runs if n != baseline] or list(runs)
+    fig, axes = plt.subplots(len(names), 1, figsize=(8, 1.7 * len(names) + 0.8), sharex=True, sharey=True,
+                             squeeze=False)
+    for ax, name in zip(axes[:, 0], names):
+        _mark_fault(ax, config)
+        if baseline in runs and name != baseline:
+            ax.plot(runs[baseline].t, scale * runs[baseline][signal], color="0.6", lw=0.8, label=baseline)
+        ax.plot(runs[name].t, scale * runs[name][signal], lw=0.8, color="C0", label=name)
+        ax.set_ylabel(ylabel, fontsize=8)
+        ax.legend(fontsize=7, loc="upper right")
+        ax.grid(alpha=0.3)
+    axes[0, 0].set_title(title)
+    axes[-1, 0].set_xlabel("time (s)")
+    return _save(fig, path)
+
+
+def _plot_runs(runs, config, signal, path, ylabel, scale, title):
+    if len(runs) > 2:
+        return small_multiples(runs, config, signal, path, ylabel, scale, title)
+    return time_series(runs, config, signal, path, ylabel, scale, title)
+
+
 def displacement(runs, config, path, title="Container lateral displacement at the centre of mass"):
-    return time_series(runs, config, "x_c", path, "x_c (mm)", 1e3, title)
+    return _plot_runs(runs, config, "x_c", path, "x_c (mm)", 1e3, title)
 
 
 def acceleration(runs, config, path, title="Container lateral acceleration at the centre of mass"):
-    return time_series(runs, config, "acc", path, "acceleration (m/s²)", 1.0, title)
+    return _plot_runs(runs, config, "acc", path, "acc. (m/s²)", 1.0, title)
 
 
 def currents(res: SimResult, config: Config, path: Path, title: str = "Damper currents") -> Path:
