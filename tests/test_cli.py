@@ -43,7 +43,33 @@ def test_damper_command_reports_inverse_error(tmp_path, capsys):
         assert (tmp_path / name).is_file()
 
 
-def test_help_lists_subcommands():
+def test_parser_lists_subcommands():
     text = build_parser().format_help()
     for name in ("analytic", "damper"):
         assert name in text
+
+
+def test_unknown_controller_and_missing_grid_give_one_line(tmp_path):
+    r = _run("simulate", "--controller", "magic", "--out", str(tmp_path))
+    assert r.returncode == 2 and "unknown controller 'magic'" in r.stderr
+    assert r.stderr.strip().count("\n") == 0 and "Traceback" not in r.stderr
+    r = _run("sweep", "--grid", str(tmp_path / "nope.toml"), "--out", str(tmp_path))
+    assert r.returncode == 2 and "Traceback" not in r.stderr and r.stderr.strip().count("\n") == 0
+
+
+def test_help_lists_every_subcommand():
+    r = _run("--help")
+    for name in ("validate", "compare", "simulate", "sensitivity", "sweep", "damper", "figures", "view", "render"):
+        assert f"    {name}" in r.stdout
+
+
+def test_simulate_writes_result_files(tmp_path, capsys):
+    cfg = tmp_path / "short.toml"
+    cfg.write_text("[scenario]\nduration = 2.0\n")
+    rrd = tmp_path / "run.rrd"
+    assert main(["simulate", "--controller", "skyhook", "--config", str(cfg), "--out", str(tmp_path),
+                 "--rerun", str(rrd), "--json"]) == 0
+    m = json.loads(capsys.readouterr().out)
+    assert m["rms"] > 0 and rrd.stat().st_size > 0
+    for f in ("skyhook.npz", "skyhook.json", "skyhook.csv", "skyhook_metrics.json"):
+        assert (tmp_path / f).is_file()
