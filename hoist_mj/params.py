@@ -255,14 +255,18 @@ def load_config(path: str | Path | None = None) -> Config:
     """
     if path is None:
         return config_from_dict({})
+    return config_from_dict(read_toml(path, "config"))
+
+
+def read_toml(path: str | Path, what: str = "TOML") -> dict:
+    """Parse a TOML file; a missing file or bad syntax gets a message naming the file."""
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"config file not found: {path}")
+        raise FileNotFoundError(f"{what} file not found: {path}")
     try:
-        data = tomllib.loads(path.read_text())
+        return tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"{path}: not valid TOML: {exc}") from None
-    return config_from_dict(data)
 
 
 def default_config() -> Config:

@@ -54,12 +54,12 @@ import os
 import socket
 import sys
 import time
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator, Sequence
 
-from .params import Config, GuideFault, HoistParams, Scenario, config_to_dict, load_config, with_overrides
+from .params import (Config, GuideFault, HoistParams, Scenario, config_to_dict, load_config, read_toml,
+                     with_overrides)
 from .signals import json_default
 
 PLANTS = ("prototype", "analytic")
@@ -194,12 +194,7 @@ def load_grid(path: str | Path) -> tuple[dict[str, list], list[str], str | None]
     give the same grid.  ``controllers`` may sit at the top or in ``[grid]``.
     """
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"grid file not found: {path}")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"{path}: not valid TOML: {exc}") from None
+    data = read_toml(path, "grid")
     unknown = sorted(set(data) - {"grid", "controllers", "plant"})
     if unknown:
         raise ValueError(f"{path}: unknown top-level key(s) {', '.join(map(repr, unknown))}; "
