@@ -110,8 +110,12 @@ class PIDSemiActive(Controller):
         self._prev_error = e
         self.u = -(self.kp * e + self.ki * z + self.kd * de)
         self.desired_force = self.side_sign * self.u
-        return np.asarray(mr_damper.inverse_current(self.desired_force, obs.deflection, obs.deflection_rate),
-                          dtype=float)
+        # Per damper in plain Python floats (the vectorized inverse costs ~70 µs
+        # a tick in numpy call overhead; this one ~6 µs; the tests hold them equal).
+        inv = mr_damper.inverse_current_scalar
+        f, d, dr = self.desired_force.tolist(), obs.deflection.tolist(), obs.deflection_rate.tolist()
+        return np.array([inv(f[0], d[0], dr[0]), inv(f[1], d[1], dr[1]), inv(f[2], d[2], dr[2]),
+                         inv(f[3], d[3], dr[3])])
 
     def __repr__(self) -> str:
         return (f"PIDSemiActive(kp={self.kp:g}, ki={self.ki:g}, kd={self.kd:g}, "

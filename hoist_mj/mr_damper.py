@@ -216,3 +216,42 @@ def force_scalar(x: float, v: float, current: float) -> float:
     q1 = _HI["fy"][1] * t + _HI["c"][1] * v_mm + _HI["f0"][1]
     q0 = _HI["fy"][2] * t + _HI["c"][2] * v_mm + _HI["k"] * x_mm + _HI["f0"][2]
     return (q2 * current + q1) * current + q0
+
+
+def inverse_current_scalar(desired_force: float, x: float, v: float) -> float:
+    """``inverse_current`` for one damper in plain Python floats: the per-tick path.
+
+    Same branches, same root choice and same saturation as the vectorized
+    function (the tests hold the two equal); no input checks, so the caller
+    passes finite numbers (the plants guarantee a finite state).
+    """
+    x_mm, v_mm = x * _M_TO_MM, v * _M_TO_MM
+    t_lo = math.tanh(_LO["a1"] * v_mm + _LO["a2"] * x_mm)
+    lo1 = _LO["fy"][0] * t_lo + _LO["c"][0] * v_mm + _LO["f0"][0]
+    lo0 = _LO["fy"][1] * t_lo + _LO["c"][1] * v_mm + _LO["k"] * x_mm + _LO["f0"][1]
+    if lo1 != 0.0:
+        i_lo = (desired_force - lo0) / lo1
+        if I_MIN <= i_lo <= I_BRANCH:
+            return i_lo
+    t_hi = math.tanh(_HI["a1"] * v_mm + _HI["a2"] * x_mm)
+    hi2 = _HI["fy"][0] * t_hi + _HI["c"][0] * v_mm + _HI["f0"][0]
+    hi1 = _HI["fy"][1] * t_hi + _HI["c"][1] * v_mm + _HI["f0"][1]
+    hi0 = _HI["fy"][2] * t_hi + _HI["c"][2] * v_mm + _HI["k"] * x_mm + _HI["f0"][2]
+    c0 = hi0 - desired_force
+    best = math.inf
+    if hi2 == 0.0:
+        if hi1 != 0.0:
+            best = -c0 / hi1
+            best = best if I_BRANCH < best <= I_MAX else math.inf
+    else:
+        disc = hi1 * hi1 - 4.0 * hi2 * c0
+        if disc >= 0.0:
+            qq = -0.5 * (hi1 + math.copysign(math.sqrt(disc), hi1))
+            for r in (qq / hi2, c0 / qq if qq != 0.0 else math.inf):
+                if I_BRANCH < r <= I_MAX and r < best:
+                    best = r
+    if best < math.inf:
+        return best
+    # Unreachable: the end (or the branch point) whose force is nearest.
+    cands = ((I_MIN, lo0), (I_BRANCH, lo1 * I_BRANCH + lo0), (I_MAX, hi2 + hi1 + hi0))
+    return min(cands, key=lambda c: abs(c[1] - desired_force))[0]

@@ -105,3 +105,16 @@ def test_scalar_fast_path_equals_vectorized_model():
     fast = np.array([mr_damper.force_scalar(a, b, c) for a, b, c in zip(x, v, cur)])
     # Same sums evaluated in the same order: only round-off may differ.
     np.testing.assert_allclose(fast, mr_damper.force(x, v, cur), rtol=1e-12, atol=1e-9)
+
+
+def test_scalar_inverse_equals_vectorized_inverse():
+    rng = np.random.default_rng(9)
+    n = 4000
+    x, v = rng.normal(0, 0.01, n), rng.normal(0, 0.05, n)
+    f = np.concatenate([rng.normal(0, 800, n // 2), mr_damper.force(x[n // 2:], v[n // 2:],
+                                                                     rng.uniform(0, 1, n - n // 2))])
+    f[:5] = [1e6, -1e6, 0.0, 198.9, -12.0]
+    fast = np.array([mr_damper.inverse_current_scalar(a, b, c) for a, b, c in zip(f.tolist(), x.tolist(),
+                                                                                  v.tolist())])
+    # Same formulas in the same order: only round-off separates them.
+    np.testing.assert_allclose(fast, mr_damper.inverse_current(f, x, v), rtol=0, atol=1e-12)
