@@ -16,7 +16,8 @@ Subclass :class:`Controller`, give it a ``name``, implement ``__call__`` (and
         name = "groundhook"
 
         def __call__(self, obs: Observation) -> np.ndarray:
-            # Full current when the shoe moves towards the container.
+            # Full current when the damper force opposes the shoe's own motion
+            # (a damper pushes the shoe with +c V_r; the shoe moves at V - V_r).
             shoe_v = obs.v - obs.vr
             return np.where(shoe_v * obs.vr < 0, 1.0, 0.0)
 
@@ -32,15 +33,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hoist_mj.mr_damper import I_MAX, I_MIN
+
 N_SHOES = 4
 _SHAPE = (N_SHOES,)
 _ZEROS = np.zeros(N_SHOES)
 #: Per-shoe fields of an Observation and their units.
 _ARRAY_FIELDS = {"v": "m/s", "vr": "m/s", "deflection": "m", "deflection_rate": "m/s"}
 
-#: Admissible damper current (A); the same limits as ``hoist_mj.mr_damper``.
-CURRENT_MIN = 0.0
-CURRENT_MAX = 1.0
+#: Admissible damper current (A): the damper model's own limits.
+CURRENT_MIN = I_MIN
+CURRENT_MAX = I_MAX
 
 
 @dataclass(frozen=True)

@@ -140,8 +140,9 @@ class FuzzySkyhook(Controller):
     sweep -69.6 %, while ``vr_gain = 16`` falls to -52 %.  (2, 2) also puts the
     typical V at 0.08-0.14 (the V universe's edge) and V_r at 0.014-0.06.
     ``out_gain = 1`` keeps the output universe as the damper's 0-1 A (1.05,
-    which lets the PG centroid 0.95 A reach 1 A, gained 0.2 %).  To be re-tuned
-    against the co-simulation.
+    which lets the PG centroid 0.95 A reach 1 A, gained only 0.2 %, so 1 stays).
+    Checked on the MuJoCo co-simulation: a 60-point grid (v_gain 2-8, vr_gain
+    1-4, out_gain 0.8-1.2) is as flat (README, "Results"), so the defaults stay.
     """
 
     name = "fuzzy_skyhook"

@@ -174,7 +174,7 @@ def cmd_simulate(args) -> int:
         return 0
     print(f"{name} on the {args.plant} plant: RMS {m['rms']:.4f}, mean {m['mean']:.4f}, max {m['max']:.4f} m/s^2 "
           f"(impact peak {m['impact_peak']:.4f} m/s^2)")
-    print(f"Wrote {out}/{name}.npz, {name}.csv, {name}_metrics.json")
+    print(f"Wrote {out}/{name}.npz, {name}.csv, {name}_metrics.json" + (f" and {args.rerun}" if args.rerun else ""))
     return 0
 
 
@@ -238,7 +238,7 @@ def cmd_render(args) -> int:
 
     cfg = _config(args)
     name = _controller_names(args.controller)[0]
-    out = Path(args.file) if args.file else Path(args.out) / f"{name}.gif"
+    out = Path(args.out) if args.out else Path("out/render") / f"{name}.gif"
     bar = Progress(f"render {name}", enabled=not args.json)
     info = render(cfg, out, controller=name, fps=args.fps, exaggeration=args.exaggeration, width=args.width,
                   height=args.height, progress=bar)
@@ -249,8 +249,11 @@ def cmd_render(args) -> int:
 
 
 def _render_args(p) -> None:
+    # render writes one file, so --out names it (the other commands' --out is a folder).
+    p.add_argument("--config", metavar="FILE", help="TOML file overriding the built-in defaults")
+    p.add_argument("--out", metavar="FILE", help="animation file, .gif or .mp4 (default: out/render/<controller>.gif)")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     p.add_argument("--controller", metavar="NAME", default="fuzzy_skyhook", help="controller (default: fuzzy_skyhook)")
-    p.add_argument("--file", metavar="FILE", help="animation file, .gif or .mp4 (default: OUT/<controller>.gif)")
     p.add_argument("--fps", type=float, default=25.0, help="frames per second of simulated time (default 25)")
     p.add_argument("--exaggeration", type=float, default=30.0, help="lateral exaggeration (default 30)")
     p.add_argument("--width", type=int, default=480, help="frame width, px")
@@ -331,7 +334,7 @@ COMMANDS = {
                 _plant_arg),
     "view": (cmd_view, "open a rerun recording (.rrd) in the viewer, or say how to open it elsewhere", None,
              lambda p: p.add_argument("file", metavar="FILE.rrd", help="recording written with --rerun")),
-    "render": (cmd_render, "render an animation of the container passing the fault (offscreen)", "out/render",
+    "render": (cmd_render, "render an animation of the container passing the fault (offscreen)", None,
                _render_args),
     "analytic": (cmd_analytic, "run the analytic state-space model on the scenario (Figs 3-4)", "out/analytic",
                  None),
@@ -358,7 +361,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     try:
         return args.func(args)
-    except (UserError, ValueError, FileNotFoundError, ControllerError, SimulationError) as exc:
+    except (UserError, ValueError, OSError, ControllerError, SimulationError) as exc:
         print(f"hoist-mj {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

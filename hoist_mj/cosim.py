@@ -10,9 +10,10 @@ This replaces the paper's Adams/Simulink co-simulation.  Each control tick:
 4. apply the forces and advance the plant one control period (an integer
    number of physics substeps, fixed by ``Scenario``).
 
-The recorded acceleration at tick k is the plant's reading at t_k, i.e. under
-the forces held over the period that ends there (what an accelerometer on the
-container would give the controller).
+The controller sees the acceleration at t_k under the forces of the period
+that ends there (what an accelerometer gives it before the new command); the
+recorded acceleration at tick k is the one under the forces just applied, as
+``statespace.simulate`` and ``prototype.simulate`` record it.
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ from .signals import SimResult
 PLANTS = ("prototype", "analytic")
 _force = mr_damper.force_scalar
 
-_READING_FIELDS = ("x_c", "theta", "v_c", "omega", "acc", "shoe_x", "shoe_v", "deflection", "deflection_rate",
+_READING_FIELDS = ("x_c", "theta", "v_c", "omega", "shoe_x", "shoe_v", "deflection", "deflection_rate",
                    "container_v_at_shoe", "roller_force")
 
 
@@ -95,7 +96,7 @@ def run(config: Config, controller: Controller | str, plant=None, *, plant_kind:
     n = config.scenario.n_ticks + 1
     rec = {name: np.empty((n,)) for name in ("t", "x_c", "theta", "v_c", "omega", "acc")}
     for name in ("shoe_x", "shoe_v", "deflection", "deflection_rate", "container_v_at_shoe", "roller_force",
-                 "current", "damper_force", "guide_x"):
+                 "current", "damper_force"):
         rec[name] = np.empty((n, 4))
     fitted = controller.damper_fitted
     zero = np.zeros(4)
@@ -115,6 +116,9 @@ def run(config: Config, controller: Controller | str, plant=None, *, plant_kind:
         rec["t"][k] = r.t
         for name in _READING_FIELDS:
             rec[name][k] = getattr(r, name)
+        # The acceleration has a feedthrough from the force just set: record it
+        # under that force (the controller saw it under the previous one).
+        rec["acc"][k] = plant.acceleration()
         rec["current"][k] = cur if fitted else zero
         rec["damper_force"][k] = force
         if observer is not None:

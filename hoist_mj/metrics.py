@@ -38,8 +38,10 @@ def impact_peak(t: np.ndarray, acc: np.ndarray, config: Config, span: float = 0.
     """First-impact peak |acceleration| (m/s^2): the paper's sensitivity index.
 
     The largest |a| from the first roller's contact with the fault to ``span``
-    seconds after it (0.5 s covers the first swing of the 1.2 Hz translation
-    mode and the whole passage of both shoe pairs at the default speed).
+    seconds after it.  0.5 s holds the first pair's impact (its peak comes
+    ~25 ms after contact: the climb over the envelope plus a quarter period
+    of the 15 Hz shoe modes) and ends before the second pair reaches the
+    fault ((l_h1 + l_h2) / speed = 0.89 s later at the default 9 m/s).
     """
     t = np.asarray(t)
     t0 = first_contact_time(config.hoist, config.scenario)

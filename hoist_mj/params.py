@@ -40,7 +40,7 @@ def _f(default: Any, unit: str, doc: str, check: str = "positive") -> Any:
     return field(default=default, metadata={"unit": unit, "doc": doc, "check": check})
 
 
-def _bad(cls: str, name: str, value: Any, unit: str, allowed: str) -> ValueError:
+def value_error(cls: str, name: str, value: Any, unit: str, allowed: str) -> ValueError:
     unit_txt = f" {unit}" if unit and unit != "-" else ""
     return ValueError(f"{cls}.{name} = {value!r}{unit_txt} is invalid: allowed {allowed}")
 
@@ -56,9 +56,9 @@ def _validate_numbers(obj: Any) -> None:
         unit = f.metadata.get("unit", "")
         pred, allowed = _CHECKS[check]
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise _bad(cls, f.name, value, unit, f"a finite number {allowed}")
+            raise value_error(cls, f.name, value, unit, f"a finite number {allowed}")
         if not math.isfinite(value) or not pred(value):
-            raise _bad(cls, f.name, value, unit, f"a finite number {allowed}")
+            raise value_error(cls, f.name, value, unit, f"a finite number {allowed}")
 
 
 @dataclass(frozen=True)
@@ -92,7 +92,7 @@ class HoistParams:
         # Each shoe arm must leave room for the roller between container and guide.
         gap = 0.5 * (self.guide_span - self.container_width)
         if gap <= 2.0 * self.roller_radius:
-            raise _bad(
+            raise value_error(
                 cls, "guide_span", self.guide_span, "m",
                 f"a span leaving each side more than one roller diameter "
                 f"(2*roller_radius = {2 * self.roller_radius:g} m) between container "
@@ -100,9 +100,9 @@ class HoistParams:
                 f"{self.container_width + 4 * self.roller_radius:g} m",
             )
         if self.roller_mass >= self.m_r:
-            raise _bad(cls, "roller_mass", self.roller_mass, "kg", f"< m_r ({self.m_r:g} kg): the rim is part of the shoe")
+            raise value_error(cls, "roller_mass", self.roller_mass, "kg", f"< m_r ({self.m_r:g} kg): the rim is part of the shoe")
         if self.l_h1 + self.l_h2 > 2.0 * self.container_height:
-            raise _bad(
+            raise value_error(
                 cls, "l_h1", self.l_h1, "m",
                 f"shoe positions within the container: l_h1 + l_h2 <= 2*container_height "
                 f"({2 * self.container_height:g} m)",
@@ -130,9 +130,14 @@ class GuideFault:
     def __post_init__(self) -> None:
         _validate_numbers(self)
         if self.kind not in FAULT_KINDS:
-            raise _bad("GuideFault", "kind", self.kind, "", f"one of {FAULT_KINDS}")
+            raise value_error("GuideFault", "kind", self.kind, "", f"one of {FAULT_KINDS}")
         if self.side not in SIDES:
-            raise _bad("GuideFault", "side", self.side, "", f"one of {SIDES}")
+            raise value_error("GuideFault", "side", self.side, "", f"one of {SIDES}")
+
+
+#: Longest run, in control ticks: every tick is recorded in memory (~0.5 kB a
+#: tick with the prototype's history), so 1e6 ticks (1000 s at 1 ms) is ~0.5 GB.
+MAX_TICKS = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -149,15 +154,24 @@ class Scenario:
     def __post_init__(self) -> None:
         _validate_numbers(self)
         if not isinstance(self.fault, GuideFault):
-            raise _bad("Scenario", "fault", self.fault, "", "a GuideFault")
+            raise value_error("Scenario", "fault", self.fault, "", "a GuideFault")
         if self.control_period > self.duration:
-            raise _bad("Scenario", "control_period", self.control_period, "s",
+            raise value_error("Scenario", "control_period", self.control_period, "s",
                        f"<= duration ({self.duration:g} s)")
         ratio = self.control_period / self.physics_timestep
         if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
-            raise _bad("Scenario", "physics_timestep", self.physics_timestep, "s",
+            raise value_error("Scenario", "physics_timestep", self.physics_timestep, "s",
                        f"a step that divides control_period ({self.control_period:g} s) "
                        f"an integer number of times (ratio is {ratio:.6g})")
+        ticks = self.duration / self.control_period
+        if abs(ticks - round(ticks)) > 1e-9 * ticks:
+            raise value_error("Scenario", "duration", self.duration, "s",
+                              f"a whole number of control periods ({self.control_period:g} s): "
+                              f"{ticks:.6g} periods is not")
+        if ticks > MAX_TICKS:
+            raise value_error("Scenario", "duration", self.duration, "s",
+                              f"at most {MAX_TICKS:,} control periods ({MAX_TICKS * self.control_period:g} s "
+                              f"at {self.control_period:g} s): a run records every tick in memory")
 
     @property
     def substeps(self) -> int:
@@ -186,21 +200,24 @@ def check_passable(hoist: HoistParams, fault: GuideFault) -> None:
     travel would bottom the shoe.
     """
     if abs(fault.height) >= hoist.roller_radius:
-        raise _bad("GuideFault", "height", fault.height, "m",
+        raise value_error("GuideFault", "height", fault.height, "m",
                    f"|height| < roller_radius ({hoist.roller_radius:g} m): a taller step "
                    "cannot be rolled over")
     if abs(fault.height) >= hoist.shoe_travel:
-        raise _bad("GuideFault", "height", fault.height, "m",
+        raise value_error("GuideFault", "height", fault.height, "m",
                    f"|height| < shoe_travel ({hoist.shoe_travel:g} m): the shoe would hit its end stop")
 
 
 def check_config(cfg: Config) -> None:
     """Cross-object checks: a passable fault, met after the run starts."""
     hoist, fault, scenario = cfg
+    if scenario.fault != fault:
+        raise ValueError(f"Config.fault ({fault}) and Config.scenario.fault ({scenario.fault}) differ: "
+                         "build the Config with the same fault in both (load_config and with_overrides do)")
     check_passable(hoist, fault)
     top_roller = scenario.start_height + hoist.l_h2 + hoist.roller_radius
     if fault.position <= top_roller:
-        raise _bad("GuideFault", "position", fault.position, "m",
+        raise value_error("GuideFault", "position", fault.position, "m",
                    f"a step above the upper rollers at t = 0 (> {top_roller:g} m), so that the "
                    "container starts on the undisturbed guide")
 

@@ -89,6 +89,13 @@ class Plant(Protocol):
     def advance(self) -> None:
         """Advance one control period."""
 
+    def acceleration(self) -> float:
+        """Container lateral acceleration at the CoM (m/s^2) now, under the forces last set.
+
+        ``read().acc`` before setting the forces is what a sensor gives the
+        controller; this, after setting them, is what the run records.
+        """
+
     def guide_excitation(self) -> np.ndarray:
         """Guide-face displacement seen by each roller now (m, lab x)."""
 

@@ -39,15 +39,16 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from .contact import (CONTACT_LOST_FORCE, RIM_BOUNCE_MAX_S, SHOES, ContactLoss,  # noqa: F401 (re-exported)
+                      contact_losses, split_losses)
 from .guide import SHOE_SIDES, SIDE_SIGN, roller_path, shoe_heights
-from .params import Config, check_config
+from .params import Config, value_error, check_config
 from .plant import SIGNAL_UNITS, PlantReadings
 from .signals import SimResult
 
 #: Units of the signals only the prototype has.
 EXTRA_UNITS = {"tyre_force": "N", "drive_force": "N"}
 MODEL_DIR = Path(__file__).resolve().parent.parent / "models"
-SHOES = (1, 2, 3, 4)
 #: Impedance of the rim contact: near-hard, so the rim penetrates ~0.1 mm.
 CONTACT_IMPEDANCE = 0.95
 #: Rim contact time constant in physics steps (MuJoCo's stability limit is 2)
@@ -57,12 +58,6 @@ CONTACT_DAMPRATIO = 1.0
 #: Largest h * omega_max accepted (semi-implicit Euler is stable below 2; below
 #: 0.5 the phase error of the fastest mode stays under a few per cent).
 MAX_STEP_OMEGA = 0.5
-#: Normal force (N) at or below which a roller counts as off its guide.
-CONTACT_LOST_FORCE = 1e-6
-#: Losses up to this long (s) are rim bounces: the 1 kg rim, kicked sideways at
-#: the envelope's slope break, leaves the guide for a tick or two while the tyre
-#: still carries the preload (a real lift-off of the roller lasts 100+ ms).
-RIM_BOUNCE_MAX_S = 0.005
 #: Lateral energy above this multiple of the energy a fault can inject counts
 #: as a runaway (a stable run stays below 1).
 RUNAWAY_ENERGY_FACTOR = 10.0
@@ -76,10 +71,6 @@ class PrototypeDiverged(FloatingPointError):
 
 
 # ----------------------------------------------------------------- geometry
-def _bad(name: str, value, unit: str, allowed: str) -> ValueError:
-    return ValueError(f"{name} = {value!r} {unit} is invalid: allowed {allowed}")
-
-
 def check_geometry(config: Config) -> None:
     """Refuse a configuration the prototype cannot run, before building it.
 
@@ -95,7 +86,7 @@ def check_geometry(config: Config) -> None:
     hoist, fault, scenario = config
     pen0 = hoist.preload / hoist.k_r
     if pen0 >= 0.5 * hoist.roller_radius:
-        raise _bad("HoistParams.preload", hoist.preload, "N",
+        raise value_error("HoistParams", "preload", hoist.preload, "N",
                    f"a preload compressing the roller tyre by less than half its radius: "
                    f"preload < 0.5 * k_r * roller_radius = {0.5 * hoist.k_r * hoist.roller_radius:g} N "
                    f"(now {pen0 * 1e3:.1f} mm of {hoist.roller_radius * 1e3:.0f} mm)")
@@ -105,7 +96,7 @@ def check_geometry(config: Config) -> None:
                 math.sqrt(hoist.k_r / hoist.roller_mass))
     h_max = MAX_STEP_OMEGA / omega
     if scenario.physics_timestep > h_max:
-        raise _bad("Scenario.physics_timestep", scenario.physics_timestep, "s",
+        raise value_error("Scenario", "physics_timestep", scenario.physics_timestep, "s",
                    f"<= {h_max:.3g} s, i.e. h * omega <= {MAX_STEP_OMEGA} for the fastest spring "
                    f"mode, omega = max(sqrt((k_r + k_s)/(m_r - roller_mass)), sqrt(k_r/roller_mass)) "
                    f"= {omega:.4g} rad/s")
@@ -222,7 +213,7 @@ def build_spec(config: Config, scene: bool = False) -> mujoco.MjSpec:
     drive.biasprm[2] = -kv
 
     key = spec.key("rest")
-    nq = 11
+    nq = len(spec.joints)  # every joint is a slide or hinge: one coordinate each
     key.qpos = np.zeros(nq)
     key.qpos[0] = scenario.start_height
     key.qvel = np.zeros(nq)
@@ -265,7 +256,7 @@ def _contact_stiffness(spec: mujoco.MjSpec, config: Config) -> float:
     # The four rims are alike; take the smallest stiffness to be safe.
     K = min(contact_stiffness_from(model, f"roller_{i}", config.scenario.physics_timestep) for i in SHOES)
     if K <= 10.0 * hoist.k_r:
-        raise _bad("HoistParams.roller_mass", hoist.roller_mass, "kg",
+        raise value_error("HoistParams", "roller_mass", hoist.roller_mass, "kg",
                    f"a rim heavy enough that its contact is stiffer than 10 k_r "
                    f"(now {K:.3g} N/m against k_r = {hoist.k_r:g} N/m)")
     return K
@@ -277,24 +268,6 @@ def build_model(config: Config, scene: bool = False) -> mujoco.MjModel:
 
 
 # ------------------------------------------------------------------ plant
-@dataclass
-class ContactLoss:
-    """A roller off its guide: ``start`` to ``end`` (s, end of run if not back)."""
-
-    shoe: int
-    start: float
-    end: float
-    recovered: bool
-
-    @property
-    def duration(self) -> float:
-        return self.end - self.start
-
-    def as_dict(self) -> dict:
-        return {"shoe": self.shoe, "start_s": self.start, "end_s": self.end,
-                "duration_s": self.duration, "recovered": self.recovered}
-
-
 @dataclass
 class _Index:
     """Sensor addresses, read by name once."""
@@ -369,6 +342,10 @@ class Prototype:
         self.history = np.zeros((scenario.n_ticks + 1, self.model.nsensordata))
         self._n_hist = len(self.history)
         self._sub_rest = self.substeps - 1
+        # mj_step is forward + checkAcc + the integrator; with the implicit
+        # integrators the last two can run alone after a current forward.
+        self._implicit = self.model.opt.integrator in (mujoco.mjtIntegrator.mjINT_IMPLICIT,
+                                                      mujoco.mjtIntegrator.mjINT_IMPLICITFAST)
         self._adr_x = int(self.model.joint("x_c").qposadr[0])
         self._adr_theta = int(self.model.joint("theta").qposadr[0])
         W = mujoco.mjtWarning
@@ -399,7 +376,12 @@ class Prototype:
     def advance(self) -> None:
         """One control period: ``substeps`` physics steps with the forces held."""
         m, d = self.model, self.data
-        if self._fresh:
+        if self._fresh == _FRESH_ALL and self._implicit:
+            # Forward dynamics are current, forces included (acceleration() or
+            # read() after the last set): only the rest of mj_step is left.
+            mujoco.mj_checkAcc(m, d)
+            mujoco.mj_implicit(m, d)
+        elif self._fresh:
             mujoco.mj_step2(m, d)  # position/velocity stages are already current
         else:
             mujoco.mj_step(m, d, 1)
@@ -421,6 +403,11 @@ class Prototype:
     def read(self) -> PlantReadings:
         self._refresh()
         return self._readings(self.data.sensordata, self.time)
+
+    def acceleration(self) -> float:
+        """Container lateral acceleration at the CoM (m/s^2) now, under the forces last set."""
+        self._refresh()
+        return float(self.data.sensordata[self.idx.acc])
 
     def guide_excitation(self) -> np.ndarray:
         """Guide-face (roller-centre envelope) displacement at each roller now (m, lab x)."""
@@ -508,22 +495,6 @@ class Prototype:
 
 
 # ------------------------------------------------------------------ events
-def contact_losses(t: np.ndarray, roller_force: np.ndarray) -> list[ContactLoss]:
-    """Intervals where each roller's normal force is zero (off its guide)."""
-    out = []
-    dt = t[1] - t[0] if len(t) > 1 else 0.0
-    for j, shoe in enumerate(SHOES):
-        off = roller_force[:, j] <= CONTACT_LOST_FORCE
-        if not off.any():
-            continue
-        edges = np.diff(np.concatenate([[0], off.astype(int), [0]]))
-        for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)):
-            recovered = b < len(t)
-            end = t[b] if recovered else t[-1] + dt
-            out.append(ContactLoss(shoe, float(t[a]), float(end), bool(recovered)))
-    return sorted(out, key=lambda c: c.start)
-
-
 def lateral_energy(sig: dict, config: Config) -> np.ndarray:
     """Lateral mechanical energy (J) about rest: kinetic + buffer + tyre springs."""
     h = config.hoist
@@ -551,9 +522,7 @@ def fault_energy_scale(config: Config) -> float:
 def detect_events(sig: dict, config: Config) -> dict:
     """Events of a run (JSON-able): contact losses, end stops, energy runaway."""
     hoist = config.hoist
-    every = contact_losses(sig["t"], sig["roller_force"])
-    losses = [c for c in every if c.duration > RIM_BOUNCE_MAX_S]
-    bounces = [c for c in every if c.duration <= RIM_BOUNCE_MAX_S]
+    losses, bounces = split_losses(contact_losses(sig["t"], sig["roller_force"]))
     stop = np.abs(sig["deflection"]) >= hoist.shoe_travel * (1 - 1e-6)
     energy = lateral_energy(sig, config)
     e_ref = fault_energy_scale(config)

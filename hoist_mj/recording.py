@@ -129,7 +129,8 @@ def write_recording(runs: dict[str, SimResult], config: Config, path: str | Path
                     exaggeration: float = 50.0) -> Path:
     """Write every run of ``runs`` (name -> result) into one .rrd file."""
     if not np.isfinite(exaggeration) or exaggeration <= 0:
-        raise ValueError(f"exaggeration = {exaggeration} is invalid: allowed a finite factor > 0 (1 = true scale)")
+        raise ValueError(f"exaggeration = {exaggeration} (dimensionless) is invalid: allowed a finite factor > 0 "
+                         "(1 = true scale)")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     rec = rr.RecordingStream("hoist-mj")

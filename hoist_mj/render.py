@@ -53,7 +53,7 @@ def render(config: Config, out: str | Path, controller: str = "fuzzy_skyhook", f
     out = Path(out)
     if out.suffix.lower() not in (".gif", ".mp4"):
         raise ValueError(f"out = {str(out)!r} is invalid: allowed a .gif or .mp4 file name")
-    for name, value, unit in (("fps", fps, "1/s"), ("exaggeration", exaggeration, "-"),
+    for name, value, unit in (("fps", fps, "frames/s"), ("exaggeration", exaggeration, "(dimensionless)"),
                               ("width", width, "px"), ("height", height, "px")):
         if not np.isfinite(value) or value <= 0:
             raise ValueError(f"{name} = {value} {unit} is invalid: allowed a finite number > 0")

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from .contact import contact_losses, split_losses
 from .guide import shoe_excitation, shoe_side_signs
 from .params import Config, HoistParams
 from .plant import SIGNAL_UNITS, PlantReadings
@@ -190,13 +191,22 @@ class AnalyticPlant:
         if not np.all(np.isfinite(self.x)):
             raise FloatingPointError(f"analytic model diverged at t = {self.time:.4f} s (non-finite state)")
 
+    def acceleration(self) -> float:
+        """Container lateral acceleration at the CoM (m/s^2) now, under the forces last set."""
+        # The same products as read(), so the two agree to the last bit.
+        return float((self.A @ self.x + self.B @ self.u + self.R @ self._w)[N_Q])
+
     def events(self, signals: dict) -> dict:
-        """What the linear model can say about contact: a bilateral spring never
-        lets go, so a negative roller force marks where a real roller would lift off."""
+        """Where a real roller would lift off: the bilateral roller spring in tension.
+
+        Same rule as the prototype (``hoist_mj.contact``): intervals with the
+        roller force at or below zero, those up to ``RIM_BOUNCE_MAX_S`` listed
+        apart as brief.
+        """
         f = signals["roller_force"]
-        lifted = np.nonzero((f < 0).any(axis=0))[0]
-        return {"contact_lost": bool(len(lifted)), "shoes_in_tension": [int(i) + 1 for i in lifted],
-                "min_roller_force_n": float(f.min())}
+        losses, brief = split_losses(contact_losses(signals["t"], f))
+        return {"contact_lost": bool(losses), "contact_losses": [c.as_dict() for c in losses],
+                "brief_losses": [c.as_dict() for c in brief], "min_roller_force_n": float(f.min())}
 
     def read(self) -> PlantReadings:
         hoist = self.config.hoist

@@ -73,3 +73,10 @@ def test_simulate_writes_result_files(tmp_path, capsys):
     assert m["rms"] > 0 and rrd.stat().st_size > 0
     for f in ("skyhook.npz", "skyhook.json", "skyhook.csv", "skyhook_metrics.json"):
         assert (tmp_path / f).is_file()
+
+
+def test_out_that_is_a_file_gives_one_line(tmp_path):
+    blocker = tmp_path / "afile"
+    blocker.write_text("x")
+    r = _run("damper", "--out", str(blocker / "sub"))
+    assert r.returncode == 2 and "Traceback" not in r.stderr and r.stderr.strip().count("\n") == 0

@@ -86,3 +86,26 @@ def test_deterministic_and_round_trips(tmp_path):
     for k in a.signals:
         np.testing.assert_array_equal(a[k], back[k])
     assert back.units["damper_force"] == "N" and back.meta["controller"] == "constant"
+
+
+@pytest.mark.parametrize("kind", ["analytic", "prototype"])
+def test_loop_and_direct_simulation_record_the_same_signals_under_damper_force(kind):
+    """With forces applied, the loop and each model's own ``simulate`` (fed the
+    same forces through its callback) record identical arrays, acceleration
+    included: one convention (acceleration under the force just applied)."""
+    from hoist_mj import prototype
+
+    cfg = with_overrides(default_config(), SHORT)
+    cur = np.array([1.0, 0.4, 0.0, 0.8])
+    loop = cosim.run(cfg, Constant(cur), plant_kind=kind)
+    direct_sim = simulate if kind == "analytic" else prototype.simulate
+    direct = direct_sim(cfg, damper_forces=lambda r: mr_damper.force(r.deflection, r.deflection_rate, cur))
+    assert np.abs(loop["damper_force"]).max() > 100  # the forces matter
+    for name in ("x_c", "theta", "acc", "deflection", "deflection_rate", "damper_force"):
+        # Same arithmetic in the same order except the damper force (scalar vs
+        # vectorized formula: round-off, 1e-12 relative), which feeds back.
+        np.testing.assert_allclose(loop[name], direct[name], rtol=1e-9, atol=1e-9 * np.abs(direct[name]).max())
+    # The prototype's contact force comes from MuJoCo's iterative constraint
+    # solver, warm-started from a different previous solve on the two paths: it
+    # agrees to the solver's convergence (measured 3e-6 relative at the impact).
+    np.testing.assert_allclose(loop["roller_force"], direct["roller_force"], rtol=1e-5, atol=1e-3)

@@ -80,3 +80,19 @@ def test_every_field_documented_with_unit():
     for cls in (HoistParams, GuideFault, Scenario):
         for f in dataclasses.fields(cls):
             assert f.metadata.get("unit") and f.metadata.get("doc"), f.name
+
+
+def test_duration_must_be_whole_periods_and_bounded():
+    with pytest.raises(ValueError, match="Scenario.duration = 0.0015 s .*whole number of control periods"):
+        Scenario(duration=0.0015)
+    with pytest.raises(ValueError, match="Scenario.duration = 1000000000.0 s .*at most 1,000,000"):
+        Scenario(duration=1e9)
+    assert Scenario(duration=2.5).n_ticks == 2500
+
+
+def test_config_with_two_different_faults_is_refused():
+    from hoist_mj.params import Config, check_config
+
+    hoist = HoistParams()
+    with pytest.raises(ValueError, match="Config.fault"):
+        check_config(Config(hoist, GuideFault(height=0.01), Scenario()))

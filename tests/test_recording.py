@@ -60,7 +60,7 @@ def test_recorded_values_are_the_true_signals(tmp_path):
 def test_bad_exaggeration_refused(tmp_path):
     cfg = with_overrides(default_config(), {"scenario.duration": 0.5})
     res = cosim.run(cfg, "none", plant_kind="analytic")
-    with pytest.raises(ValueError, match="exaggeration = 0"):
+    with pytest.raises(ValueError, match="exaggeration = 0 "):
         write_recording({"none": res}, cfg, tmp_path / "r.rrd", exaggeration=0)
 
 
@@ -72,7 +72,7 @@ def test_render_writes_the_expected_number_of_frames(tmp_path):
     cfg.write_text("[scenario]\nduration = 1.0\n")
     env = {**os.environ}
     env.setdefault("MUJOCO_GL", "egl")
-    r = subprocess.run([sys.executable, "-m", "hoist_mj.cli", "render", "--config", str(cfg), "--file", str(out),
+    r = subprocess.run([sys.executable, "-m", "hoist_mj.cli", "render", "--config", str(cfg), "--out", str(out),
                         "--fps", "10", "--controller", "skyhook", "--width", "160", "--height", "120"],
                        capture_output=True, text=True, env=env)
     assert r.returncode == 0, r.stderr
