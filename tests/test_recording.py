@@ -87,3 +87,17 @@ def test_render_writes_the_expected_number_of_frames(tmp_path):
     expected = len([k for k in range(0, 1001, 100) if t0 - 1e-9 <= k * 1e-3 <= 1.0])
     assert img.n_frames == expected
     assert img.size == (160, 120)
+
+
+def test_scene_model_steps_without_warnings():
+    """The rendering scene (models/scene.xml: walls, lights, cameras) is the same
+    plant: a controlled run on it raises no MuJoCo warning and matches the bare model."""
+    from hoist_mj.prototype import Prototype
+
+    cfg = with_overrides(default_config(), {"scenario.duration": 1.0})
+    scene = Prototype(cfg, scene=True)
+    res = cosim.run(cfg, "skyhook", scene)
+    assert not scene.warnings()
+    bare = cosim.run(cfg, "skyhook", plant_kind="prototype")
+    # Visual-only geoms (contype 0) cannot change the dynamics: identical arrays.
+    np.testing.assert_array_equal(res["x_c"], bare["x_c"])
