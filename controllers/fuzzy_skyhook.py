@@ -172,8 +172,7 @@ class FuzzySkyhook(Controller):
 
     @v_gain.setter
     def v_gain(self, value: float) -> None:
-        self._in_gain[0, 0] = check_positive("FuzzySkyhook", "v_gain", value, "(dimensionless)")
-        self._gains_py = (float(self._in_gain[0, 0]), float(self._in_gain[1, 0]))
+        self._set_input_gain(0, "v_gain", value)
 
     @property
     def vr_gain(self) -> float:
@@ -181,7 +180,11 @@ class FuzzySkyhook(Controller):
 
     @vr_gain.setter
     def vr_gain(self, value: float) -> None:
-        self._in_gain[1, 0] = check_positive("FuzzySkyhook", "vr_gain", value, "(dimensionless)")
+        self._set_input_gain(1, "vr_gain", value)
+
+    def _set_input_gain(self, row: int, name: str, value: float) -> None:
+        self._in_gain[row, 0] = check_positive("FuzzySkyhook", name, value, "(dimensionless)")
+        # Python floats for the per-tick path (numpy scalars are ~10x slower there).
         self._gains_py = (float(self._in_gain[0, 0]), float(self._in_gain[1, 0]))
 
     @property

@@ -27,24 +27,21 @@ from controllers import Controller, Observation
 from controllers import make as make_controller
 
 from . import mr_damper
-from .guide import shoe_excitation
-from .errors import ControllerError, SimulationError
+from .errors import ControllerError
 from .params import Config
-from .plant import SIGNAL_UNITS
+from .plant import SIGNAL_UNITS, record_run
 from .signals import SimResult
 
 PLANTS = ("prototype", "analytic")
 _force = mr_damper.force_scalar
 
-_READING_FIELDS = ("x_c", "theta", "v_c", "omega", "shoe_x", "shoe_v", "deflection", "deflection_rate",
-                   "container_v_at_shoe", "roller_force")
 
 
 def make_plant(config: Config, kind: str = "prototype"):
     """The MuJoCo prototype or the analytic model, both behind ``plant.Plant``."""
     if kind == "prototype":
         from .prototype import Prototype
-        return Prototype(config)
+        return Prototype(config, keep_history=False)  # the loop records its own signals
     if kind == "analytic":
         from .statespace import AnalyticPlant
         return AnalyticPlant(config)
@@ -91,52 +88,27 @@ def run(config: Config, controller: Controller | str, plant=None, *, plant_kind:
         controller = make_controller(controller, config)
     if plant is None:
         plant = make_plant(config, plant_kind)
-    plant.reset()
     controller.reset()
-    n = config.scenario.n_ticks + 1
-    rec = {name: np.empty((n,)) for name in ("t", "x_c", "theta", "v_c", "omega", "acc")}
-    for name in ("shoe_x", "shoe_v", "deflection", "deflection_rate", "container_v_at_shoe", "roller_force",
-                 "current", "damper_force"):
-        rec[name] = np.empty((n, 4))
+    currents = np.zeros((config.scenario.n_ticks + 1, 4))
     fitted = controller.damper_fitted
     zero = np.zeros(4)
+
+    def forces_for(k: int, r) -> np.ndarray:
+        cur = _check_currents(controller(Observation.from_readings(r)), controller, k, r.t)
+        if not fitted:  # 'none': no damper, not even its 0 A force; currents stay 0
+            return zero
+        currents[k] = cur
+        # Python floats: numpy scalar arithmetic would cost ~10x more per damper.
+        d, dr, c = r.deflection.tolist(), r.deflection_rate.tolist(), cur.tolist()
+        return np.array([_force(d[0], dr[0], c[0]), _force(d[1], dr[1], c[1]),
+                         _force(d[2], dr[2], c[2]), _force(d[3], dr[3], c[3])])
+
     wall0 = time.perf_counter()
-    for k in range(n):
-        r = plant.read()
-        obs = Observation.from_readings(r)
-        cur = _check_currents(controller(obs), controller, k, r.t)
-        if fitted:
-            # Python floats: numpy scalar arithmetic would cost ~10x more per damper.
-            d, dr, c = r.deflection.tolist(), r.deflection_rate.tolist(), cur.tolist()
-            force = np.array([_force(d[0], dr[0], c[0]), _force(d[1], dr[1], c[1]),
-                              _force(d[2], dr[2], c[2]), _force(d[3], dr[3], c[3])])
-        else:
-            force = zero
-        plant.set_damper_forces(force)
-        rec["t"][k] = r.t
-        for name in _READING_FIELDS:
-            rec[name][k] = getattr(r, name)
-        # The acceleration has a feedthrough from the force just set: record it
-        # under that force (the controller saw it under the previous one).
-        rec["acc"][k] = plant.acceleration()
-        rec["current"][k] = cur if fitted else zero
-        rec["damper_force"][k] = force
-        if observer is not None:
-            observer(k, plant)
-        if k < n - 1:
-            try:
-                plant.advance()
-            except (FloatingPointError, RuntimeError) as exc:
-                raise SimulationError(f"{type(plant).__name__} with controller {controller.name!r} failed at "
-                                      f"tick {k + 1} (t = {r.t + config.scenario.control_period:.4f} s): {exc}") from exc
-        if progress is not None and k % 100 == 0:
-            progress(k, n - 1)
+    rec = record_run(plant, config, forces_for, label=f"with controller {controller.name!r}", observer=observer,
+                     progress=progress)
     wall = time.perf_counter() - wall0
-    # The guide excitation is known in advance: sample it once, not per tick.
-    rec["guide_x"] = shoe_excitation(rec["t"], config.hoist, config.scenario)[0]
+    rec["current"] = currents
     meta = {"controller": controller.name, "plant": type(plant).__name__, "wall_time_s": wall,
-            "ticks": n - 1, "control_period_s": config.scenario.control_period,
-            "physics_substeps": config.scenario.substeps}
-    if hasattr(plant, "events"):
-        meta["events"] = plant.events(rec)
+            "ticks": config.scenario.n_ticks, "control_period_s": config.scenario.control_period,
+            "physics_substeps": config.scenario.substeps, "events": plant.events(rec)}
     return SimResult(rec, {k: SIGNAL_UNITS[k] for k in rec}, meta)

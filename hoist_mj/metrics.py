@@ -34,22 +34,35 @@ def acceleration_metrics(t: np.ndarray, acc: np.ndarray, config: Config) -> dict
     return {"rms": float(np.sqrt(np.mean(a * a))), "mean": float(np.mean(a)), "max": float(np.max(a))}
 
 
-def impact_peak(t: np.ndarray, acc: np.ndarray, config: Config, span: float = 0.5) -> float:
-    """First-impact peak |acceleration| (m/s^2): the paper's sensitivity index.
+#: Length (s) of the first-impact window after the first roller's contact.
+IMPACT_SPAN = 0.5
 
-    The largest |a| from the first roller's contact with the fault to ``span``
-    seconds after it.  0.5 s holds the first pair's impact (its peak comes
-    ~25 ms after contact: the climb over the envelope plus a quarter period
-    of the 15 Hz shoe modes) and ends before the second pair reaches the
-    fault ((l_h1 + l_h2) / speed = 0.89 s later at the default 9 m/s).
+
+def impact(t: np.ndarray, acc: np.ndarray, config: Config, span: float = IMPACT_SPAN) -> tuple[float, float]:
+    """First-impact peak |acceleration| (m/s^2), the paper's sensitivity index,
+    and its delay (s) after the first roller's contact with the fault.
+
+    The largest |a| from the first contact to ``span`` seconds after it.  0.5 s
+    holds the first pair's impact (its peak comes ~25 ms after contact: the
+    climb over the envelope plus a quarter period of the 15 Hz shoe modes) and
+    ends before the second pair reaches the fault ((l_h1 + l_h2) / speed =
+    0.89 s later at the default 9 m/s).  The delay tells which mode makes the
+    peak (a shoe mode, or a swing of the ~1 Hz container).
     """
     t = np.asarray(t)
     t0 = first_contact_time(config.hoist, config.scenario)
-    mask = (t >= t0) & (t <= t0 + span)
-    if not mask.any():
+    idx = np.nonzero((t >= t0) & (t <= t0 + span))[0]
+    if not len(idx):
         raise ValueError(f"scenario.duration = {config.scenario.duration} s ends before the first contact "
                          f"with the fault at t = {t0:.4f} s")
-    return float(np.max(np.abs(np.asarray(acc)[mask])))
+    a = np.abs(np.asarray(acc)[idx])
+    k = int(np.argmax(a))
+    return float(a[k]), float(t[idx[k]] - t0)
+
+
+def impact_peak(t: np.ndarray, acc: np.ndarray, config: Config, span: float = IMPACT_SPAN) -> float:
+    """First-impact peak |acceleration| (m/s^2): see :func:`impact`."""
+    return impact(t, acc, config, span)[0]
 
 
 def settling_time(t: np.ndarray, x: np.ndarray, config: Config, band: float = 0.02) -> float:
@@ -87,7 +100,7 @@ def summarize(result: SimResult, config: Config) -> dict:
     out = acceleration_metrics(t, result["acc"], config)
     x = result["x_c"]
     mask = window_mask(t, config)
-    out["impact_peak"] = impact_peak(t, result["acc"], config)
+    out["impact_peak"], out["impact_peak_delay"] = impact(t, result["acc"], config)
     out["peak_to_peak_displacement"] = float(np.ptp(x))
     out["peak_to_peak_displacement_after_passage"] = float(np.ptp(x[mask]))
     out["settling_time"] = settling_time(t, x, config)
@@ -109,7 +122,7 @@ def summarize(result: SimResult, config: Config) -> dict:
 
 
 UNITS = {
-    "rms": "m/s^2", "mean": "m/s^2", "max": "m/s^2", "impact_peak": "m/s^2",
+    "rms": "m/s^2", "mean": "m/s^2", "max": "m/s^2", "impact_peak": "m/s^2", "impact_peak_delay": "s",
     "peak_to_peak_displacement": "m", "peak_to_peak_displacement_after_passage": "m",
     "settling_time": "s", "damper_energy": "J", "damper_energy_per_shoe": "J",
     "peak_damper_force": "N", "peak_stroke": "m", "chatter": "A/s", "chatter_per_shoe": "A/s",

@@ -9,10 +9,12 @@ container apart, paper-notes §2) before the next period.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Callable, Protocol
 
 import numpy as np
 
+from .errors import SimulationError
+from .guide import shoe_excitation
 from .params import Config
 
 
@@ -101,3 +103,60 @@ class Plant(Protocol):
 
     def events(self, signals: dict) -> dict:
         """What happened in a run with these recorded signals (contact losses, ...), JSON-able."""
+
+
+#: PlantReadings fields recorded every tick (``acc`` is recorded separately,
+#: under the force just applied; ``t`` follows from the tick).
+RECORDED_READINGS = ("x_c", "theta", "v_c", "omega", "shoe_x", "shoe_v", "deflection", "deflection_rate",
+                     "container_v_at_shoe", "roller_force")
+
+
+def record_run(plant: Plant, config: Config, forces_for: Callable[[int, PlantReadings], np.ndarray], *,
+               label: str = "", observer: Callable[[int, Plant], None] | None = None,
+               progress: Callable[[int, int], None] | None = None) -> dict[str, np.ndarray]:
+    """Step ``plant`` over the scenario and record every tick (the co-simulation and
+    ``statespace.simulate``; ``prototype.simulate`` keeps its own leaner open-loop path
+    over the plant's sensor history, which a test holds equal to this one).
+
+    Each tick ``k``: read the plant, ask ``forces_for(k, readings)`` for the
+    four damper forces (N), set them, record the readings and the acceleration
+    under those forces (``Plant.acceleration``), call ``observer(k, plant)``,
+    advance.  ``progress(k, n_ticks)`` is called every 100 ticks.  A plant
+    that fails while advancing raises :class:`hoist_mj.errors.SimulationError`
+    naming the plant, ``label`` and the tick.
+
+    Returns the signals (``SIGNAL_UNITS``) with ``damper_force`` and
+    ``guide_x``; the plant is reset first.
+    """
+    plant.reset()
+    n = config.scenario.n_ticks + 1
+    dt = config.scenario.control_period
+    rec = {name: np.empty((n,)) for name in ("x_c", "theta", "v_c", "omega", "acc")}
+    for name in ("shoe_x", "shoe_v", "deflection", "deflection_rate", "container_v_at_shoe", "roller_force",
+                 "damper_force"):
+        rec[name] = np.empty((n, 4))
+    acc, damper_force = rec["acc"], rec["damper_force"]
+    for k in range(n):
+        r = plant.read()
+        force = forces_for(k, r)
+        plant.set_damper_forces(force)
+        for name in RECORDED_READINGS:
+            rec[name][k] = getattr(r, name)
+        # The acceleration has a feedthrough from the force just set: record it
+        # under that force (whoever chose the force saw it under the previous one).
+        acc[k] = plant.acceleration()
+        damper_force[k] = force
+        if observer is not None:
+            observer(k, plant)
+        if k < n - 1:
+            try:
+                plant.advance()
+            except (FloatingPointError, RuntimeError) as exc:
+                raise SimulationError(f"{type(plant).__name__}{' ' + label if label else ''} failed at tick "
+                                      f"{k + 1} (t = {(k + 1) * dt:.4f} s): {exc}") from exc
+        if progress is not None and k % 100 == 0:
+            progress(k, n - 1)
+    rec["t"] = np.arange(n) * dt
+    # The guide excitation is known in advance: sampled once, not per tick.
+    rec["guide_x"] = shoe_excitation(rec["t"], config.hoist, config.scenario)[0]
+    return rec

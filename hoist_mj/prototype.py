@@ -312,8 +312,11 @@ class Prototype:
 
     Each :meth:`advance` runs ``scenario.substeps`` physics steps with the damper
     forces held; every control tick's sensor row (the state at the start of the
-    tick with the forces of the tick) is kept in :attr:`history`, from which
-    :meth:`events` reports contact losses, end-stop hits and energy runaways.
+    tick with the forces of the tick) is kept in :attr:`history` when
+    ``keep_history`` (what :func:`simulate` and :meth:`signals` read).  A caller
+    that records its own signals (the co-simulation) passes ``False``: no
+    per-tick copy, and no 0.5 kB per tick of memory.  :meth:`events` reports
+    contact losses, end-stop hits and energy runaways from either record.
 
     Raises
     ------
@@ -322,7 +325,7 @@ class Prototype:
     (MuJoCo would silently reset it) or leaves the space between the guides.
     """
 
-    def __init__(self, config: Config, scene: bool = False):
+    def __init__(self, config: Config, scene: bool = False, keep_history: bool = True):
         self.config = config
         hoist, _, scenario = config
         self.spec = build_spec(config, scene)
@@ -339,7 +342,7 @@ class Prototype:
         clearance = 0.5 * (hoist.guide_span - hoist.container_width) - hoist.roller_radius
         self._limit_x = clearance
         self._limit_theta = clearance / max(hoist.l_h1, hoist.l_h2)
-        self.history = np.zeros((scenario.n_ticks + 1, self.model.nsensordata))
+        self.history = np.zeros((scenario.n_ticks + 1 if keep_history else 0, self.model.nsensordata))
         self._n_hist = len(self.history)
         self._sub_rest = self.substeps - 1
         # mj_step is forward + checkAcc + the integrator; with the implicit
@@ -461,6 +464,9 @@ class Prototype:
 
     def signals(self, n: int | None = None) -> dict[str, np.ndarray]:
         """Signals (``plant.SIGNAL_UNITS``) of the first ``n`` history rows."""
+        if not len(self.history):
+            raise ValueError("Prototype(keep_history=False) keeps no history: record the signals yourself "
+                             "(hoist_mj.plant.record_run) or build it with keep_history=True")
         n = self.k + 1 if n is None else n
         h = self.history[:n]
         ix = self.idx

@@ -33,7 +33,7 @@ def record_frames(config: Config, controller: str, fps: float, t_start: float, t
 
     dt = config.scenario.control_period
     every = max(1, int(round(1.0 / (fps * dt))))
-    plant = Prototype(config, scene=True)
+    plant = Prototype(config, scene=True, keep_history=False)
     times, rows = [], []
 
     def keep(k, p):

@@ -26,7 +26,7 @@ import scipy.linalg
 from .contact import contact_losses, split_losses
 from .guide import shoe_excitation, shoe_side_signs
 from .params import Config, HoistParams
-from .plant import SIGNAL_UNITS, PlantReadings
+from .plant import SIGNAL_UNITS, PlantReadings, record_run
 from .signals import SimResult
 
 N_Q = 6  # generalised coordinates: x_c, theta, x_1..x_4
@@ -239,25 +239,12 @@ def simulate(config: Config, damper_forces=None) -> SimResult:
     -------
     SimResult with the signals of ``plant.SIGNAL_UNITS`` sampled every control period.
     """
-    plant = AnalyticPlant(config)
-    n = config.scenario.n_ticks + 1
-    rec = {name: [] for name in ("t", "x_c", "theta", "v_c", "omega", "acc", "shoe_x", "shoe_v",
-                                 "deflection", "deflection_rate", "container_v_at_shoe",
-                                 "roller_force", "damper_force", "guide_x")}
-    for k in range(n):
-        r = plant.read()
-        u = np.zeros(4) if damper_forces is None else np.asarray(damper_forces(r), dtype=float)
-        plant.set_damper_forces(u)
-        # Acceleration depends on the force applied in this period (feedthrough).
-        r = plant.read() if damper_forces is not None else r
-        for name in rec:
-            if name == "damper_force":
-                rec[name].append(u)
-            elif name == "guide_x":
-                rec[name].append(plant.guide_excitation())
-            else:
-                rec[name].append(getattr(r, name))
-        if k < n - 1:
-            plant.advance()
-    signals = {k: np.asarray(v, dtype=float) for k, v in rec.items()}
+    zero = np.zeros(4)
+    if damper_forces is None:
+        def forces_for(k, r):
+            return zero
+    else:
+        def forces_for(k, r):
+            return np.asarray(damper_forces(r), dtype=float).reshape(4)
+    signals = record_run(AnalyticPlant(config), config, forces_for, label="(analytic model)")
     return SimResult(signals, {k: SIGNAL_UNITS[k] for k in signals}, {"model": "analytic"})

@@ -236,26 +236,6 @@ def check_controllers(names: Iterable[str]) -> None:
 
 
 # --------------------------------------------------------------------------- one case
-def impact_peak_delay(result, config: Config, span: float = 0.5) -> float:
-    """Time (s) from the first roller contact to the first-impact peak.
-
-    Same window as :func:`hoist_mj.metrics.impact_peak`; it tells which mode
-    makes the peak (a quarter period of the ~15 Hz shoe mode, or a swing of the
-    ~1 Hz container).
-    """
-    import numpy as np
-
-    from .guide import first_contact_time
-
-    t = np.asarray(result.t)
-    t0 = first_contact_time(config.hoist, config.scenario)
-    idx = np.nonzero((t >= t0) & (t <= t0 + span))[0]
-    if len(idx) == 0:
-        return float("nan")
-    k = idx[np.argmax(np.abs(np.asarray(result["acc"])[idx]))]
-    return float(t[k] - t0)
-
-
 def run_case(case: Case) -> dict:
     """Run one case; never raises for a case's own failure (bad parameter, diverged run).
 
@@ -278,7 +258,6 @@ def run_case(case: Case) -> dict:
         cfg = with_overrides(config_from_dict(case.base), dict(case.overrides))
         res = cosim.run(cfg, case.controller, plant_kind=case.plant)
         metrics = summarize(res, cfg)
-        metrics["impact_peak_delay"] = impact_peak_delay(res, cfg)
         events = res.meta.get("events")
         if isinstance(events, dict) and "contact_lost" in events:
             metrics["contact_lost"] = bool(events["contact_lost"])

@@ -85,7 +85,7 @@ def bench_cosim(cfg: Config, repeat: int) -> dict:
     import controllers
     from hoist_mj import cosim
 
-    plant = prototype.Prototype(cfg)
+    plant = cosim.make_plant(cfg, "prototype")
     ctl = controllers.make("fuzzy_skyhook", cfg)
     wall = _best(lambda: cosim.run(cfg, ctl, plant), repeat)
     return {"cosim_wall_s": wall, "cosim_real_time_factor": cfg.scenario.duration / wall}
@@ -98,7 +98,7 @@ def bench_recording(cfg: Config, repeat: int) -> dict:
     from hoist_mj import cosim
     from hoist_mj.recording import write_recording
 
-    plant = prototype.Prototype(cfg)
+    plant = cosim.make_plant(cfg, "prototype")
     ctl = controllers.make("fuzzy_skyhook", cfg)
     with tempfile.TemporaryDirectory() as tmp:
         def run_and_record() -> None:
