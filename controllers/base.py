@@ -100,10 +100,22 @@ class Observation:
 
     @classmethod
     def from_readings(cls, readings) -> "Observation":
-        """Build from a ``hoist_mj.plant.PlantReadings`` (``V_r`` = container − shoe velocity)."""
-        v = np.asarray(readings.container_v_at_shoe, dtype=float)
-        return cls(t=readings.t, acc=readings.acc, v=v, vr=v - np.asarray(readings.shoe_v, dtype=float),
-                   deflection=readings.deflection, deflection_rate=readings.deflection_rate)
+        """Build from a ``hoist_mj.plant.PlantReadings`` (``V_r`` = container − shoe velocity).
+
+        The plants already guarantee finite float arrays of shape (4,) (they
+        stop on a non-finite state), so this per-tick path skips the checks of
+        direct construction (~4 µs a tick).
+        """
+        v = readings.container_v_at_shoe
+        obs = object.__new__(cls)
+        fields = obs.__dict__
+        fields["t"] = float(readings.t)
+        fields["acc"] = float(readings.acc)
+        fields["v"] = v
+        fields["vr"] = v - readings.shoe_v
+        fields["deflection"] = readings.deflection
+        fields["deflection_rate"] = readings.deflection_rate
+        return obs
 
 
 class Controller:
