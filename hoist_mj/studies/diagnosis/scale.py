@@ -1,0 +1,67 @@
+"""The plant's own scale, read from the record: both shoe levels must see the same guide.
+
+Each level's centreline is ``A + r B`` (:mod:`hoist_mj.studies.diagnosis.channels`),
+where ``B`` is the part the assumed plant contributes: the tyre compressions
+over the assumed ``k_r`` with strokes (``r = k_r(assumed) / k_r(true)``), the
+buffer and tyre deflections from the assumed mass without (``r ~ m(true) /
+m(assumed)``).  The lower shoes pass a height ``(l_h1 + l_h2) / v`` after the
+upper ones (0.4-1.3 s here), half a period or more of the container's sway,
+so the container's motion, and with it ``B``, differs between the two passes
+of one height; the guide, and so the true centreline, does not.  Hence
+
+    A_bottom(z) - A_top(z) + r (B_bottom(z) - B_top(z)) = drift(z) + noise
+
+where ``drift`` is the difference of the two levels' slowly wandering twice
+integrated accelerometers (hat functions every :data:`DRIFT_KNOTS` m of
+shaft).  One linear least-squares fit gives ``r``, with no fault model at all:
+the faults, the background irregularity and every other feature of the guide
+cancel between the levels.  The narrowing cannot do this: the shoes' own
+motion is fast (13 ms) and repeats at both passes, so its ``B`` is nearly the
+same at both levels.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hoist_mj.studies.diagnosis.channels import LEVELS, Channels
+from hoist_mj.studies.diagnosis.detect import GRID, level_profile
+
+#: Spacing (m) of the hat functions that carry the two levels' drift difference.
+DRIFT_KNOTS = 10.0
+#: Shortest stretch (m) seen by both levels for the scale to be read (else it stays 1).
+MIN_COMMON = 20.0
+#: The scale is read only within these bounds (a plant off by more is a wrong config, not a mismatch).
+BOUNDS = (0.5, 2.0)
+
+
+def estimate_scale(ch: Channels) -> dict:
+    """``{"r": value, "se": standard error, "common_m": stretch used (m), "used": bool}``."""
+    zb, zt = ch.z["bottom"], ch.z["top"]
+    moving = ch.speed > 0.3
+    if moving.sum() < 10:
+        return {"r": 1.0, "se": float("nan"), "common_m": 0.0, "used": False}
+    lo = max(zb[moving].min(), zt[moving].min()) + 1.0
+    hi = min(zb[moving].max(), zt[moving].max()) - 1.0
+    if hi - lo < MIN_COMMON:
+        return {"r": 1.0, "se": float("nan"), "common_m": max(hi - lo, 0.0), "used": False}
+    grid = np.arange(lo, hi, GRID)
+    A = {lv: level_profile(ch.z[lv], ch.centreline_base[lv], ch.speed, grid) for lv in LEVELS}
+    B = {lv: level_profile(ch.z[lv], ch.centreline_scaled[lv], ch.speed, grid) for lv in LEVELS}
+    dA, dB = A["bottom"] - A["top"], B["bottom"] - B["top"]
+    ok = np.isfinite(dA) & np.isfinite(dB)
+    g, dA, dB = grid[ok], dA[ok], dB[ok]
+    knots = np.arange(g[0], g[-1] + DRIFT_KNOTS, DRIFT_KNOTS)
+    hats = np.maximum(0.0, 1.0 - np.abs((g[:, None] - knots[None, :]) / DRIFT_KNOTS))
+    D = np.column_stack([dB, hats])
+    coef, *_ = np.linalg.lstsq(D, -dA, rcond=None)
+    res = -dA - D @ coef
+    # Grid points are far from independent (the channels are smoothed, the residual has long waves):
+    # the error is scaled as if one sample in every 0.5 m counted.
+    n_eff = max(len(g) * GRID / 0.5, 2.0)
+    s2 = float(res @ res) / len(g)
+    cov = np.linalg.pinv(D.T @ D) * len(g) / n_eff
+    se = float(np.sqrt(max(cov[0, 0] * s2, 0.0)))
+    r = float(coef[0])
+    used = BOUNDS[0] <= r <= BOUNDS[1]
+    return {"r": r if used else 1.0, "se": se, "common_m": float(hi - lo), "used": used, "raw": r}

@@ -1,0 +1,154 @@
+"""The diagnosis validated on the MuJoCo prototype: drawn shafts, records cached by content, scores.
+
+Each shaft (:mod:`hoist_mj.studies.diagnosis.shafts`) is run on the
+prototype with its true plant, its controller and the realistic chain (the
+20 ms damper lag, MEMS accelerometers, stroke sensors), and turned into a
+record (:func:`hoist_mj.model.record.record_from_run`).  The diagnosis then
+reads that record on the *nominal* plant (mass and roller stiffness off by
++-10 %), with strokes and with the accelerations only, and is scored against
+the shaft's true faults (:mod:`hoist_mj.studies.diagnosis.scoring`).  The
+estimator never sees a record from the analytic model it inverts.
+
+Prototype runs are the expensive part (seconds each, on the Python engine the
+realistic chain needs): each record is cached under ``cache_dir`` keyed on the
+content of its inputs (the true config as TOML, the controller, and the
+simulation code: ``hoist_mj/model``, ``hoist_mj/sim``, ``hoist_mj/kernels``,
+``controllers``, ``models``), so a rerun after a change to the estimator
+reuses every record, and a change to the prototype reruns them all.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import json
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from hoist_mj.io_safe import write_json
+from hoist_mj.model.config_io import config_to_toml
+from hoist_mj.model.record import read_record, record_from_run, write_record
+from hoist_mj.studies.diagnosis.shafts import LOCAL_KINDS, Shaft, ShaftSpec, draw_shaft
+
+#: Folders whose source makes a record (the estimator's own code is not among them).
+SIMULATION_SOURCES = (("hoist_mj/model", "*.py"), ("hoist_mj/sim", "*.py"), ("hoist_mj/kernels", "*.py"),
+                      ("controllers", "*.py"), ("models", "*.xml"))
+DEFAULT_CACHE = Path("out/diagnosis_cache")
+
+
+@functools.lru_cache(maxsize=1)
+def simulation_code_version() -> str:
+    """Hash of the code a record depends on (see the module docstring)."""
+    import hoist_mj
+
+    root = Path(hoist_mj.__file__).resolve().parent.parent
+    h = hashlib.sha256()
+    for folder, pattern in SIMULATION_SOURCES:
+        for p in sorted((root / folder).rglob(pattern)):
+            h.update(p.relative_to(root).as_posix().encode())
+            h.update(p.read_bytes())
+    return h.hexdigest()[:12]
+
+
+def record_key(shaft: Shaft) -> str:
+    blob = json.dumps({"config": config_to_toml(shaft.true), "controller": shaft.controller,
+                       "code": simulation_code_version()}, sort_keys=True)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def shaft_record(shaft: Shaft, cache_dir: Path = DEFAULT_CACHE):
+    """The shaft's record (prototype, realistic chain), from the cache or run now; and the run's meta."""
+    from hoist_mj.sim import loop
+
+    cache_dir = Path(cache_dir)
+    key = record_key(shaft)
+    csv, meta_path = cache_dir / f"{key}.csv", cache_dir / f"{key}.json"
+    if csv.is_file() and meta_path.is_file():
+        return read_record(csv), json.loads(meta_path.read_text())
+    t0 = time.perf_counter()
+    res = loop.run(shaft.true, shaft.controller, plant_kind="prototype")
+    rec = record_from_run(res, shaft.true, source=f"shaft {shaft.seed}")
+    write_record(csv, rec)
+    meta = {"seed": shaft.seed, "controller": shaft.controller, "engine": res.meta["engine"],
+            "wall_time_s": time.perf_counter() - t0, "events": res.meta["events"]}
+    write_json(meta_path, meta)
+    return read_record(csv), meta
+
+
+def _mode_kwargs(mode: str) -> dict:
+    return {"use_strokes": mode == "strokes"}
+
+
+def run_validation(n_shafts: int, first_seed: int = 0, spec: ShaftSpec | None = None,
+                   cache_dir: Path = DEFAULT_CACHE, modes: tuple[str, ...] = ("strokes", "accelerations"),
+                   progress: Callable[[str], None] | None = None) -> dict:
+    """Draw ``n_shafts`` shafts (seeds ``first_seed ...``), diagnose each record in every mode, score.
+
+    Returns ``{"shafts": [...], "modes": {mode: summary}, ...}`` (JSON-able; see ``scoring.summarise``).
+    """
+    from hoist_mj.studies.diagnosis.estimator import diagnose
+    from hoist_mj.studies.diagnosis.scoring import summarise
+
+    spec = spec or ShaftSpec()
+    per_mode: dict[str, list] = {m: [] for m in modes}
+    shafts_info = []
+    timing: dict[str, list] = {m: [] for m in modes}
+    for seed in range(first_seed, first_seed + n_shafts):
+        shaft = draw_shaft(seed, spec)
+        rec, meta = shaft_record(shaft, cache_dir)
+        info = {"seed": seed, "controller": shaft.controller, "truth": [f.as_table() for f in shaft.faults],
+                "mass_factor": shaft.mass_factor,
+                "k_r_factor": shaft.k_r_factor, "faults": len(shaft.faults),
+                "speed_m_s": shaft.true.scenario.speed, "irregularity_rms_m": list(shaft.irregularity_rms),
+                "contact_lost": bool(meta["events"]["contact_lost"]), "record_wall_time_s": meta["wall_time_s"]}
+        for mode in modes:
+            t0 = time.perf_counter()
+            d = diagnose(rec if mode == "strokes" else rec.without("strokes"), shaft.nominal, **_mode_kwargs(mode))
+            timing[mode].append(time.perf_counter() - t0)
+            per_mode[mode].append({"truth": shaft.faults, "found": d.faults, "seed": seed,
+                                   "contact_lost": info["contact_lost"]})
+            info[f"scale_{mode}"] = d.scale["r"]
+            info[f"found_{mode}"] = [f.as_dict() for f in d.faults]
+        shafts_info.append(info)
+        if progress:
+            progress(f"shaft {seed}: {shaft.controller}, {len(shaft.faults)} faults")
+    out = {"n_shafts": n_shafts, "first_seed": first_seed, "spec": _spec_dict(spec), "shafts": shafts_info,
+           "modes": {}, "simulation_code": simulation_code_version()}
+    for mode in modes:
+        rows = per_mode[mode]
+        out["modes"][mode] = {
+            "all": summarise(rows, mode == "strokes", LOCAL_KINDS),
+            "no_contact_loss": summarise([r for r in rows if not r["contact_lost"]], mode == "strokes", LOCAL_KINDS),
+            "at_least_5mm": summarise(_at_least(rows, 0.005), mode == "strokes", LOCAL_KINDS),
+            "diagnose_wall_time_s": {"mean": float(np.mean(timing[mode])), "max": float(np.max(timing[mode]))},
+        }
+    return out
+
+
+def _at_least(rows: list[dict], size: float) -> list[dict]:
+    """Rows restricted to the target's population: true steps, bumps, ramps and bends of ``size`` and more
+    (gaps of 20 mm and more); a found fault matched to a smaller true fault, or unmatched and itself
+    smaller (a gap: narrower), is left out rather than counted false (docs/diagnosis.md, "Scoring")."""
+    from hoist_mj.studies.diagnosis.scoring import main_size, match
+
+    def limit(kind):
+        return 0.020 if kind == "gap" else size
+
+    out = []
+    for r in rows:
+        big = [t for t in r["truth"] if abs(main_size(t)) >= limit(t.kind)]
+        m, _, false = match(list(r["truth"]), list(r["found"]), True)
+        drop = {id(x.found) for x in m if abs(main_size(x.true)) < limit(x.true.kind)}
+        drop |= {id(f) for f in false if abs(f.main_size) < limit(f.kind)}
+        found = [f for f in r["found"] if id(f) not in drop]
+        out.append({**r, "truth": big, "found": found})
+    return out
+
+
+def _spec_dict(spec: ShaftSpec) -> dict:
+    import dataclasses
+
+    return {f.name: getattr(spec, f.name) for f in dataclasses.fields(spec)}
