@@ -15,6 +15,7 @@ import traceback
 from pathlib import Path
 
 from hoist_mj import __version__
+from hoist_mj.cli import diagnose_cmd
 from hoist_mj.errors import ParameterError, UserError
 from hoist_mj.io_safe import check_out_dir, check_out_file, dumps, write_json
 from hoist_mj.model.config_io import load_config
@@ -213,12 +214,14 @@ def cmd_simulate(args) -> int:
     name = _one_controller(args.controller, "simulate")
     out = _out_dir(args)
     rerun = _rerun_path(args)
+    record = diagnose_cmd.record_path(args)
     bar = Progress(f"simulate {name} ({args.plant})", enabled=not args.json)
     res = loop.run(cfg, name, plant_kind=args.plant, progress=bar)
     bar.close()
     # The run's own files first: a failing recording must not lose them.
     res.save(out / f"{name}.npz")
     res.to_csv(out / f"{name}.csv")
+    diagnose_cmd.write_run_record(record, res, cfg)
     m = summarize(res, cfg)
     m["warnings"] = run_warnings(res.meta)
     write_json(out / f"{name}_metrics.json", m)
@@ -257,6 +260,7 @@ def _simulate_args(p) -> None:
     _plant_arg(p)
     _rerun_arg(p)
     _strict_arg(p)
+    diagnose_cmd.add_record_argument(p)
     p.add_argument("--controller", metavar="NAME", default="fuzzy_skyhook", help="controller (default: fuzzy_skyhook)")
 
 
@@ -477,6 +481,10 @@ COMMANDS = {
                "out/survey", _survey_args),
     "analytic": (cmd_analytic, "run the analytic state-space model on the scenario (Figs 3-4)", "out/analytic",
                  None),
+    "diagnose": (diagnose_cmd.cmd_diagnose, "a measured trip's record in, the guide faults out (faults.toml, profiles)",
+                 "out/diagnose", diagnose_cmd.add_diagnose_arguments),
+    "identify": (diagnose_cmd.cmd_identify, "known faults, unknown plant: fit plant parameters to a record",
+                 "out/identify", diagnose_cmd.add_identify_arguments),
 }
 
 

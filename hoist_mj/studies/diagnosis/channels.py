@@ -97,21 +97,30 @@ def effective_currents(commands: np.ndarray, lag: DamperDynamicsParams, dt: floa
     return np.array([damper.step(c) for c in np.asarray(commands, dtype=float)])
 
 
-def damper_forces(rec: Record, strokes: np.ndarray, rates: np.ndarray, lag: DamperDynamicsParams,
-                  assumption: str) -> np.ndarray:
-    """Damper forces (N, ``(n, 4)``) at the given strokes and rates: the record's currents through the lag,
-    or (no current columns) the ``assumption`` (a key of :data:`DAMPER_ASSUMPTIONS`)."""
+def damper_currents(rec: Record, lag: DamperDynamicsParams, assumption: str) -> np.ndarray | None:
+    """The dampers' effective currents (A, ``(n, 4)``): the record's commands through the lag, or (no current
+    columns) the ``assumption`` (a key of :data:`DAMPER_ASSUMPTIONS`); None when no damper is fitted."""
     if rec.currents is not None:
-        currents = effective_currents(rec.currents, lag, rec.dt)
+        cur = effective_currents(rec.currents, lag, rec.dt)
     else:
         if assumption not in DAMPER_ASSUMPTIONS:
             raise ParameterError(f"--dampers {assumption!r} is invalid: allowed one of "
                                  f"{', '.join(DAMPER_ASSUMPTIONS)}")
         level = DAMPER_ASSUMPTIONS[assumption]
         if level is None:
-            return np.zeros_like(strokes)
-        currents = effective_currents(np.full(strokes.shape, level), lag, rec.dt)
-    return mr_damper.force(strokes, rates, np.clip(currents, mr_damper.I_MIN, mr_damper.I_MAX))
+            return None
+        cur = effective_currents(np.full((rec.n, 4), level), lag, rec.dt)
+    return np.clip(cur, mr_damper.I_MIN, mr_damper.I_MAX)
+
+
+def damper_forces(rec: Record, strokes: np.ndarray, rates: np.ndarray, lag: DamperDynamicsParams,
+                  assumption: str) -> np.ndarray:
+    """Damper forces (N, ``(n, 4)``) at the given strokes and rates (:func:`damper_currents`; zero with no
+    damper fitted)."""
+    currents = damper_currents(rec, lag, assumption)
+    if currents is None:
+        return np.zeros_like(strokes)
+    return mr_damper.force(strokes, rates, currents)
 
 
 @dataclass
@@ -214,15 +223,10 @@ def _buffer_common_mode(P: np.ndarray, rec: Record, hoist: HoistParams, lag: Dam
     ``2 k_s e + 2 c_s e' + f_A - f_B = P`` with the dampers' forces at ``delta_A = e``, ``delta_B = -e``
     (the narrowing, which accelerations cannot see, taken as zero)."""
     k_s, c_s = hoist.k_s, hoist.c_s
-    if rec.currents is None and DAMPER_ASSUMPTIONS.get(dampers, None) is None:
-        if dampers not in DAMPER_ASSUMPTIONS:
-            raise ParameterError(f"--dampers {dampers!r} is invalid: allowed one of {', '.join(DAMPER_ASSUMPTIONS)}")
+    cur = damper_currents(rec, lag, dampers)
+    if cur is None:
         return first_order_lag(P / (2.0 * k_s), c_s / k_s, dt)
     n = len(P)
-    if rec.currents is not None:
-        cur = effective_currents(rec.currents, lag, dt)
-    else:
-        cur = effective_currents(np.full((n, 4), DAMPER_ASSUMPTIONS[dampers]), lag, dt)
     ia_cur, ib_cur = np.clip(cur[:, ia], 0, 1).tolist(), np.clip(cur[:, ib], 0, 1).tolist()
     f = mr_damper.force_scalar
     e = np.zeros(n)

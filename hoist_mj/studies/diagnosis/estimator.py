@@ -27,7 +27,7 @@ from hoist_mj.model.motion import HoistCycle
 from hoist_mj.model.params import Config
 from hoist_mj.model.record import Record
 from hoist_mj.studies.diagnosis import detect
-from hoist_mj.studies.diagnosis.channels import LEVELS, build_channels
+from hoist_mj.studies.diagnosis.channels import LEVELS, build_channels, damper_currents
 from hoist_mj.studies.diagnosis.fit import WINDOW_MARGIN, Fitter, bic, n_params
 from hoist_mj.studies.diagnosis.result import Diagnosis, FoundFault, found_from_template
 from hoist_mj.studies.diagnosis.scale import estimate_scale
@@ -75,7 +75,8 @@ def diagnose(record: Record, config: Config, *, dampers: str = "none", use_strok
     faults = [_report(fitter, t, side, info) for t, side, info in found]
     if find_gaps:
         from hoist_mj.studies.diagnosis.gaps import find_gaps as _gaps
-        faults.extend(_gaps(record, ch, hoist, [(t, s) for t, s, _ in found], lo, hi))
+        faults.extend(_gaps(record, ch, hoist, [(t, s) for t, s, _ in found], lo, hi,
+                            currents=damper_currents(record, config.scenario.damper, dampers)))
     faults.sort(key=lambda f: f.position)
     profile, irregularity = _profiles(fitter, [(t, s) for t, s, _ in found], lo, hi)
     noise = {k: float(v) for k, v in fitter.sigma.items()}

@@ -19,14 +19,17 @@ Detection: each accelerometer high-passed (less its Gaussian smoothing over
 sum's robust spread (the accelerometer noise); projected on each crossing's
 pattern; the two crossings' projections (the best within ``PAIR_TOLERANCE``
 of the height) added.  A joint is reported where the sum exceeds
-``THRESHOLD`` (each crossing ``LEVEL_MIN``) and no fault already found explains
-a knock there: within ``EXCLUDE`` of its span (a step's edge, a sharp crest,
-a ramp's kink knock too), or with the other shoe level on such a span at the
-moment of a crossing (a knock at the other level projects strongly on the
-pattern: the two are 150 degrees apart).
+``THRESHOLD``, the upper crossing ``TOP_MIN`` (its shoes sit further from the
+centre of mass: the stronger knock) and the lower one is not the larger by far,
+and no fault already found explains
+a knock there: within ``EXCLUDE`` of where that fault knocks (a step's edge, a
+ramp's or a bend's kinks, a short bump's crest: :func:`knock_zones`), or with the
+other shoe level in such a zone at the moment of a crossing (a knock at the
+other level projects strongly on the pattern: the two are 150 degrees apart).
 
 Width: the knock's impulse grows with the width and hardly with the speed,
-``I ~ K w``; ``K`` (per crossing) is measured on isolated joints on the prototype
+``I ~ K w``, and with the damper's current (a stiffer buffer passes more of it
+on); ``K`` (per crossing and damper state) is measured on isolated joints on the prototype
 (``scripts/calibrate_gaps.py``, not the validation shafts), since the knock is
 the rim's contact with the joint's edge, which the linear model lacks.  The
 prototype itself is not converged on that contact (models/VALIDATION.md), and
@@ -48,15 +51,27 @@ HIGHPASS_S = 0.005
 SPIKE_SAMPLES = 3
 #: Sum of the two crossings' projections (robust sigmas) a joint must reach, and each crossing's least.
 THRESHOLD = 8.0
-LEVEL_MIN = 2.5
+LEVEL_MIN = 1.5
+#: The upper crossing (the stronger knock: its shoe sits further from the centre of mass) must reach this, and
+#: the lower one may not exceed ``RATIO_MAX`` times it plus ``RATIO_SLACK`` (a knock read mostly at the lower
+#: crossing is another shoe's, not a joint's).
+TOP_MIN = 5.0
+RATIO_MAX = 1.5
+RATIO_SLACK = 2.0
+#: Candidates on opposite guides this close (m) are one rattle; the stronger stands only at this ratio.
+RATTLE = 0.1
+ONE_SIDED = 1.2
 #: Largest height difference (m) between a crossing's knock and the joint's height.
-PAIR_TOLERANCE = 0.02
-#: A knock within this (m) of the span of a fault already found is that fault's.
-EXCLUDE = 0.3
-#: ``impulse = K w`` per crossing (m/s per m of width): scripts/calibrate_gaps.py on the default plant,
-#: isolated joints of 20-40 mm at 6-12 m/s on both guides, no control, ideal sensors; the median over the
-#: grid (10-90 %: upper 5.6e-3-8.2e-3, lower 1.5e-3-3.8e-3).
-IMPULSE_PER_WIDTH = {"top": 6.1e-3, "bottom": 2.4e-3}
+PAIR_TOLERANCE = 0.04
+#: A knock within this (m) of where a found fault knocks (its edges, kinks, a short crest) is that fault's.
+EXCLUDE = 0.2
+#: ``impulse = K w`` per crossing (m/s per m of width) for each damper state: scripts/calibrate_gaps.py on the
+#: default plant, isolated joints of 20-40 mm at 6-12 m/s on both guides, ideal sensors; the median over the
+#: grid.  ``none``: no damper fitted; ``0A``/``1A``: the MR damper held at 0 A / 1 A (between them, linear in
+#: the crossing shoes' effective current).  Spread (10-90 %) about +-20 % upper, +-35 % lower.
+IMPULSE_PER_WIDTH = {"none": {"top": 6.08e-3, "bottom": 2.36e-3},
+                     "0A": {"top": 7.52e-3, "bottom": 3.29e-3},
+                     "1A": {"top": 1.50e-2, "bottom": 8.74e-3}}
 #: Weights of the two crossings' widths: the upper knock is the steadier (see the calibration's spread).
 WIDTH_WEIGHTS = {"top": 2.0, "bottom": 1.0}
 #: Widths (m) reported are held within this range (the calibration's, widened).
@@ -94,8 +109,22 @@ def knock_patterns(hoist, dt: float) -> dict[str, np.ndarray]:
     return out
 
 
+def knock_zones(templates: list[Template]) -> list[tuple[float, float]]:
+    """Where a found fault knocks a roller itself (m): a step's edge, a ramp's or a bend's two kinks, a bump's
+    whole span (a high crest throws the rim: a rattle of knocks of both signs); each within ``EXCLUDE``.
+    A bend's or a ramp's smooth middle does not knock."""
+    out = []
+    for t in templates:
+        if t.kind == "bump":
+            out.append((t.position - EXCLUDE, t.end + EXCLUDE))
+            continue
+        points = [t.position] if t.kind == "step" else [t.position, t.end]
+        out.extend((p - EXCLUDE, p + EXCLUDE) for p in points)
+    return out
+
+
 def _other_level_busy(ch, k: int, other: str, spans: list[tuple[float, float]]) -> bool:
-    """Whether the ``other`` level's rollers are within a found fault's span at sample ``k`` (+-5 samples)."""
+    """Whether the ``other`` level's rollers are in a found fault's knock zone at sample ``k`` (+-5 samples)."""
     z = ch.z[other][max(k - 5, 0):k + 6]
     return any(bool(np.any((z >= a0) & (z <= a1))) for a0, a1 in spans)
 
@@ -105,8 +134,12 @@ def _spike_sum(acc: np.ndarray, dt: float) -> np.ndarray:
     return scipy.ndimage.uniform_filter1d(hp, SPIKE_SAMPLES, mode="nearest") * SPIKE_SAMPLES
 
 
-def find_gaps(record, ch, hoist, found: list[tuple[Template, str]], lo: float, hi: float) -> list[FoundFault]:
-    """The open joints of ``record`` between heights ``lo`` and ``hi`` (m), given the faults already found."""
+def find_gaps(record, ch, hoist, found: list[tuple[Template, str]], lo: float, hi: float,
+              currents: np.ndarray | None = None) -> list[FoundFault]:
+    """The open joints of ``record`` between heights ``lo`` and ``hi`` (m), given the faults already found.
+
+    ``currents``: the dampers' effective currents (A, ``(n, 4)``), or None for no damper fitted.
+    """
     dt = record.dt
     sums = {"top": _spike_sum(record.acc_top - np.mean(record.acc_top), dt),
             "bottom": _spike_sum(record.acc_bottom - np.mean(record.acc_bottom), dt)}
@@ -116,12 +149,12 @@ def find_gaps(record, ch, hoist, found: list[tuple[Template, str]], lo: float, h
     # Projection on each crossing's pattern for a joint in guide A (guide B: the opposite sign).
     q = {lv: patterns[lv] @ x for lv in LEVELS}
     moving = ch.speed > 1.0
-    spans = [(t.position - EXCLUDE, t.end + EXCLUDE) for t, _ in found]
+    spans = knock_zones([t for t, _ in found])
     out = []
     for sign, side in ((1.0, "A"), (-1.0, "B")):
         qt, qb = sign * q["top"], sign * q["bottom"]
         zt, zb = ch.z["top"], ch.z["bottom"]
-        peaks = np.flatnonzero((qt > LEVEL_MIN) & moving & (zt > lo) & (zt < hi)
+        peaks = np.flatnonzero((qt > TOP_MIN) & moving & (zt > lo) & (zt < hi)
                                & (qt >= np.roll(qt, 1)) & (qt >= np.roll(qt, -1)))
         taken: list[float] = []
         for k in peaks[np.argsort(-qt[peaks])]:
@@ -132,7 +165,7 @@ def find_gaps(record, ch, hoist, found: list[tuple[Template, str]], lo: float, h
             if b <= a:
                 continue
             j = a + int(np.argmax(qb[a:b]))
-            if qb[j] < LEVEL_MIN or qt[k] + qb[j] < THRESHOLD:
+            if qb[j] < LEVEL_MIN or qt[k] + qb[j] < THRESHOLD or qb[j] > RATIO_MAX * qt[k] + RATIO_SLACK:
                 continue
             # A crossing while the other shoe level is at a found fault reads that fault's knock (the two
             # patterns are far from orthogonal): such a joint is not told apart.
@@ -141,8 +174,8 @@ def find_gaps(record, ch, hoist, found: list[tuple[Template, str]], lo: float, h
             taken.append(z)
             impulse = {lv: sign * float(patterns[lv] @ np.array([sums["top"][i], sums["bottom"][i]])) * dt
                        for lv, i in (("top", k), ("bottom", j))}
-            width = sum(WIDTH_WEIGHTS[lv] * impulse[lv] / IMPULSE_PER_WIDTH[lv] for lv in LEVELS) / sum(
-                WIDTH_WEIGHTS.values())
+            K = {lv: _transmission(lv, currents, i) for lv, i in (("top", k), ("bottom", j))}
+            width = sum(WIDTH_WEIGHTS[lv] * impulse[lv] / K[lv] for lv in LEVELS) / sum(WIDTH_WEIGHTS.values())
             width = float(np.clip(width, *WIDTH_RANGE))
             # The knock comes at the far edge: the joint starts one width below it.
             position = 0.5 * (z + float(zb[j])) - width
@@ -153,4 +186,27 @@ def find_gaps(record, ch, hoist, found: list[tuple[Template, str]], lo: float, h
                                             "knock_top_sigma": round(float(qt[k]), 2),
                                             "knock_bottom_sigma": round(float(qb[j]), 2),
                                             "width_note": "from the knock's impulse: see docs/diagnosis.md"}))
-    return out
+    return _one_sided(out)
+
+
+def _transmission(level: str, currents: np.ndarray | None, k: int) -> float:
+    """``K`` of one crossing (m/s per m): by the damper state of that level's shoes at sample ``k``."""
+    if currents is None:
+        return IMPULSE_PER_WIDTH["none"][level]
+    shoes = (2, 3) if level == "top" else (0, 1)
+    current = float(np.clip(np.mean(currents[k, list(shoes)]), 0.0, 1.0))
+    k0, k1 = IMPULSE_PER_WIDTH["0A"][level], IMPULSE_PER_WIDTH["1A"][level]
+    return k0 + (k1 - k0) * current
+
+
+def _one_sided(found: list[FoundFault]) -> list[FoundFault]:
+    """Knocks of both signs at one place are a rattle, not a joint: of two candidates on opposite guides within
+    ``RATTLE`` m, the stronger is kept only if it is ``ONE_SIDED`` times the other; else neither."""
+    keep = []
+    for f in found:
+        rivals = [g for g in found if g.side != f.side and abs(g.position + g.main_size - f.position - f.main_size)
+                  < RATTLE]
+        mine = f.details["significance"]
+        if all(mine >= ONE_SIDED * g.details["significance"] for g in rivals):
+            keep.append(f)
+    return keep
