@@ -362,8 +362,14 @@ def check_record(rec: Record, hoist=None, scenario=None, motion_given: bool = Fa
 
 
 # --------------------------------------------------------------------------- writing
+#: How each column is written: time and position to 9 significant digits, accelerations to 6 (a micro-m/s^2
+#: at 1 m/s^2), strokes to 0.1 micrometre, currents to 5 digits: finer than any sensor here resolves.
+_FORMATS = {TIME: "{:.9g}", POSITION: "{:.9g}", ACC_TOP: "{:.6g}", ACC_BOTTOM: "{:.6g}",
+            **{c: "{:.7f}" for c in STROKES}, **{c: "{:.5g}" for c in CURRENTS}}
+
+
 def _format(v: np.ndarray, name: str) -> list[str]:
-    fmt = "{:.9g}" if name in (TIME, POSITION) else "{:.7g}"
+    fmt = _FORMATS[name]
     return [fmt.format(x) for x in v.tolist()]
 
 
@@ -371,7 +377,6 @@ def record_text(rec: Record) -> str:
     """The CSV text of ``rec`` (header, then one row per sample)."""
     cols = rec.columns()
     names = list(cols)
-    # Times at a fixed rate print exactly from their index: no round-off drift in the file.
     texts = [_format(np.asarray(v, dtype=float), c) for c, v in cols.items()]
     lines = [",".join(names)]
     lines.extend(",".join(row) for row in zip(*texts))

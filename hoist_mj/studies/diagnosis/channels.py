@@ -45,6 +45,7 @@ diagnosis can read the plant's true ``k_r`` (or ``m``) from the record.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -65,6 +66,16 @@ LEVEL_SHOES = {"bottom": (0, 1), "top": (2, 3)}
 SMOOTH_S = 0.004
 #: How the dampers act when a record has no current columns (``Channels.dampers``).
 DAMPER_ASSUMPTIONS = {"none": None, "passive_off": 0.0, "passive_on": 1.0}
+
+
+def slow_part(x: np.ndarray, sigma: float) -> np.ndarray:
+    """A Gaussian-like smoothing of ``x`` over ``sigma`` samples at linear cost: three passes of a running mean
+    (their variance is the Gaussian's), for taking out long waves."""
+    width = max(int(round(math.sqrt(4.0 * sigma * sigma + 1.0))), 1)
+    out = np.asarray(x, dtype=float)
+    for _ in range(3):
+        out = scipy.ndimage.uniform_filter1d(out, width, mode="nearest")
+    return out
 
 
 def smooth(x: np.ndarray, sigma: float, order: int = 0, dt: float = 1.0) -> np.ndarray:
@@ -90,11 +101,20 @@ def first_order_lag(x: np.ndarray, time_constant: float, dt: float) -> np.ndarra
 
 
 def effective_currents(commands: np.ndarray, lag: DamperDynamicsParams, dt: float) -> np.ndarray:
-    """The currents (A) the dampers acted on, per sample: the commands through the config's lag."""
+    """The currents (A) the dampers acted on, per sample: the commands through the config's lag
+    (:class:`hoist_mj.model.damper_dynamics.DamperLag`, tick by tick; the same recurrence as one linear
+    filter when the lag is the same up and down)."""
     damper = DamperLag(lag, dt)
+    cmd = np.asarray(commands, dtype=float)
     if damper.ideal:
-        return np.asarray(commands, dtype=float)
-    return np.array([damper.step(c) for c in np.asarray(commands, dtype=float)])
+        return cmd
+    if lag.time_constant_up == lag.time_constant_down:
+        # state_(k+1) = a state_k + (1 - a) c_k; applied_k = c_k + b (state_k - c_k), from state_0 = 0.
+        a, b = damper._up
+        state = np.zeros_like(cmd)
+        state[1:] = scipy.signal.lfilter([0.0, 1.0 - a], [1.0, -a], cmd, axis=0)[1:]
+        return cmd + b * (state - cmd)
+    return np.array([damper.step(c) for c in cmd])
 
 
 def damper_currents(rec: Record, lag: DamperDynamicsParams, assumption: str) -> np.ndarray | None:

@@ -20,9 +20,8 @@ subtracted from every channel, and the search goes on until nothing stands out.
 from __future__ import annotations
 
 import numpy as np
-import scipy.ndimage
 
-from hoist_mj.studies.diagnosis.channels import LEVELS
+from hoist_mj.studies.diagnosis.channels import LEVELS, slow_part
 
 #: Profile grid (m).
 GRID = 0.01
@@ -54,7 +53,7 @@ def combined_profile(fitter, name: str, grid: np.ndarray, detrend: bool) -> np.n
     for lv in LEVELS:
         x = fitter.data[(lv, name)]
         if detrend:
-            x = x - scipy.ndimage.gaussian_filter1d(x, DRIFT_S / fitter.dt, mode="nearest", truncate=4.0)
+            x = x - slow_part(x, DRIFT_S / fitter.dt)
         rows.append(level_profile(fitter.z[lv], x, fitter.speed, grid))
     stack = np.vstack(rows)
     with np.errstate(invalid="ignore"):

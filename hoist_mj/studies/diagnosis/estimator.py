@@ -20,15 +20,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.ndimage
 
 from hoist_mj.errors import ParameterError
 from hoist_mj.model.motion import HoistCycle
 from hoist_mj.model.params import Config
 from hoist_mj.model.record import Record
 from hoist_mj.studies.diagnosis import detect
-from hoist_mj.studies.diagnosis.channels import LEVELS, build_channels, damper_currents
-from hoist_mj.studies.diagnosis.fit import WINDOW_MARGIN, Fitter, bic, n_params
+from hoist_mj.studies.diagnosis.channels import LEVELS, build_channels, damper_currents, slow_part
+from hoist_mj.studies.diagnosis.fit import LENGTH_BOUNDS, WINDOW_MARGIN, Fitter, bic, n_params
 from hoist_mj.studies.diagnosis.result import Diagnosis, FoundFault, found_from_template
 from hoist_mj.studies.diagnosis.scale import estimate_scale
 from hoist_mj.studies.diagnosis.templates import Template
@@ -38,7 +37,7 @@ MIN_SIGNIFICANCE = 8.0
 #: Most faults searched for per 100 m of guide (a stop for a record that is all noise).
 MAX_PER_100M = 40
 #: Refit sweeps after the search.
-REFIT_SWEEPS = 2
+REFIT_SWEEPS = 1
 #: Irregularity bins (m).
 IRREGULARITY_BIN = 10.0
 
@@ -58,6 +57,15 @@ def diagnose(record: Record, config: Config, *, dampers: str = "none", use_strok
     ``"passive_off"``, ``"passive_on"``).  ``use_strokes=False`` diagnoses from the accelerations
     alone.  ``calibrate=False`` keeps the assumed plant's scale (no reading of ``k_r`` or the mass).
     """
+    from threadpoolctl import threadpool_limits
+
+    # Thousands of small products and solves: BLAS threads only add their start-up and contention.
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _diagnose(record, config, dampers, use_strokes, calibrate, find_gaps)
+
+
+def _diagnose(record: Record, config: Config, dampers: str, use_strokes: bool, calibrate: bool,
+              find_gaps: bool) -> Diagnosis:
     hoist = config.hoist
     pos = positions_of(record, config)
     ch = build_channels(record, hoist, config.scenario.damper, pos, dampers=dampers, use_strokes=use_strokes)
@@ -70,8 +78,14 @@ def diagnose(record: Record, config: Config, *, dampers: str = "none", use_strok
                              f"allowed a record of a moving container longer than the shoe spacing")
     found = _search(fitter, lo, hi)
     found = _refit(fitter, found, lo, hi)
-    found = _prune(fitter, found)
-    found = _refit(fitter, found, lo, hi, sweeps=1)
+    pruned = _prune(fitter, found)
+    if len(pruned) < len(found):
+        # A fault dropped: its neighbours refitted without it.
+        gone = [t for t, _, _ in found if all(t is not u for u, _, _ in pruned)]
+        near = [i for i, (t, _, _) in enumerate(pruned)
+                if any(t.position - 2.0 < g.end and g.position < t.end + 2.0 for g in gone)]
+        pruned = _refit(fitter, pruned, lo, hi, sweeps=1, only=near)
+    found = pruned
     faults = [_report(fitter, t, side, info) for t, side, info in found]
     if find_gaps:
         from hoist_mj.studies.diagnosis.gaps import find_gaps as _gaps
@@ -96,24 +110,30 @@ def _stretch(ch, hoist) -> tuple[float, float]:
 
 
 def _starts(kind_stat: str, L: float, z: float, value: float) -> list[tuple[str, float, float, float]]:
-    """Starting (kind, start position, length, size) to screen, from the statistic that fired at ``z``."""
+    """Starting (kind, start position, length, size) to screen, from the statistic that fired at ``z`` with
+    scale ``L``: each kind centred on ``z``, starting at it and ending at it (an edge statistic fires at a
+    bend's or a ramp's kink as readily as at a step), over a few lengths."""
     out = [("step", z, 0.0, value)]
-    for f in (1.0, 2.0):
-        Lr = max(f * L, 0.3)
-        out.append(("ramp", z - 0.5 * Lr, Lr, value))
-    for f in (1.0, 2.0):
-        Lb = max(f * L, 0.2)
-        out.append(("bump", z - 0.5 * Lb, Lb, 1.5 * value))
-    for f in (1.5, 3.0):
-        Lb = max(f * L, 1.0)
-        out.append(("bend", z - 0.5 * Lb, Lb, 1.5 * value))
+    lengths = {"ramp": (0.3, L, 2 * L, 4 * L), "bump": (0.2, L, 2 * L), "bend": (1.0, 1.5 * L, 3 * L, 6 * L)}
+    for kind, Ls in lengths.items():
+        lo, hi = LENGTH_BOUNDS[kind]
+        for Lk in sorted({float(np.clip(x, lo, hi)) for x in Ls}):
+            for start in (z - 0.5 * Lk, z, z - Lk):
+                out.append((kind, start, Lk, value if kind in ("step", "ramp") else 1.5 * value))
     return out
 
 
-def _screen(fitter: Fitter, starts: list, z: float, L: float, keep: int = 2) -> list[tuple[str, float, float, float]]:
+def _covers(t: Template, z: float, L: float) -> bool:
+    """Whether template ``t`` spans the height ``z`` where a statistic of scale ``L`` fired (m)."""
+    margin = max(0.5 * L, WINDOW_MARGIN)
+    return t.position - margin <= z <= t.end + margin
+
+
+def _screen(fitter: Fitter, starts: list, z: float, L: float, keep: int = 3) -> list[tuple[str, float, float, float]]:
     """The ``keep`` most promising kinds (their best start), each judged by its weighted RSS with only the
-    amplitude fitted, on one window."""
-    lo, hi = z - 2.0 * L - SCREEN_MARGIN, z + 2.0 * L + SCREEN_MARGIN
+    amplitude fitted, on one window covering every start."""
+    lo = min(zs for _, zs, _, _ in starts) - SCREEN_MARGIN
+    hi = max(zs + Ls for _, zs, Ls, _ in starts) + SCREEN_MARGIN
     best: dict = {}
     for kind, zs, Ls, size in starts:
         t = Template(kind, zs, Ls, size if size else 0.005)
@@ -174,7 +194,8 @@ def _search(fitter: Fitter, lo: float, hi: float) -> list:
         # The profile's scale: the centreline carries half the offset of a one-sided fault.
         value = value * (2.0 if name == "c" else 1.0)
         fits = _fit_candidates(fitter, _screen(fitter, _starts(skind, L, z, value), z, L))
-        fits = {k: v for k, v in fits.items() if lo - 1.0 <= v[0].position <= hi + 1.0}
+        # A fit that wandered off the place that fired explains something else (background), not it.
+        fits = {k: v for k, v in fits.items() if lo - 1.0 <= v[0].position <= hi + 1.0 and _covers(v[0], z, L)}
         if not fits:
             exclude.append((z - L, z + L))
             continue
@@ -205,17 +226,22 @@ def _runner_up(fits: dict, scores: dict, best: str):
     return (k, t.position, t.length, t.size)
 
 
-def _refit(fitter: Fitter, found: list, lo: float, hi: float, sweeps: int = REFIT_SWEEPS) -> list:
-    """Refit each fault's shape (its kind and the runner-up) with every other fault's contribution held,
-    and its side."""
+def _refit(fitter: Fitter, found: list, lo: float, hi: float, sweeps: int = REFIT_SWEEPS,
+           only: list[int] | None = None) -> list:
+    """Refit each fault's shape (every kind screened again, the best two and its own fitted) with every other
+    fault's contribution held, and its side; ``only``: the indices to refit (default all)."""
     for _ in range(sweeps):
-        for i in range(len(found)):
+        for i in (range(len(found)) if only is None else only):
             t, side, info = found[i]
             fitter.subtract([(t, side)], sign=-1.0)  # add it back
-            cands = [(t.kind, t.position, t.length, t.size)]
-            if info.get("runner_up"):
-                cands.append(info["runner_up"])
-            fits = _fit_candidates(fitter, cands)
+            # Every kind again around this fault's span (its neighbours are out of the way now).
+            centre, scale = t.position + 0.5 * t.length, max(t.length, 0.2)
+            screened = _screen(fitter, _starts("edge", scale, centre, t.size)
+                               + [(t.kind, t.position, t.length, t.size)], centre, scale, keep=2)
+            cands = {k: (k, zs, Ls, sz) for k, zs, Ls, sz in screened}
+            cands.setdefault(t.kind, (t.kind, t.position, t.length, t.size))
+            fits = _fit_candidates(fitter, list(cands.values()))
+            fits = {k: v for k, v in fits.items() if _covers(v[0], centre, scale)}
             if not fits:
                 fitter.subtract([(t, side)])
                 continue
@@ -308,10 +334,9 @@ def _profiles(fitter: Fitter, found: list, lo: float, hi: float) -> tuple[dict, 
             raw = fitter.raw(lv, nm)
             if nm == "c":
                 # The twice-integrated accelerometer drifts: long waves (beyond ~v x 2 s) are not observable.
-                hp = scipy.ndimage.gaussian_filter1d(raw, detect.DRIFT_S / fitter.dt, mode="nearest", truncate=4.0)
-                raw = raw - hp
+                raw = raw - slow_part(raw, detect.DRIFT_S / fitter.dt)
                 rr = fitter.data[(lv, nm)]
-                rr = rr - scipy.ndimage.gaussian_filter1d(rr, detect.DRIFT_S / fitter.dt, mode="nearest", truncate=4.0)
+                rr = rr - slow_part(rr, detect.DRIFT_S / fitter.dt)
             else:
                 rr = fitter.data[(lv, nm)]
             full.append(detect.level_profile(fitter.z[lv], raw, fitter.speed, grid))

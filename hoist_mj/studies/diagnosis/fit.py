@@ -154,46 +154,7 @@ class Fitter:
         """Weighted linear fit in a window: amplitudes of ``templates`` (sides as given; ``"A|B"`` reads as A)
         and one polynomial per level and channel.  Returns ``(residual vector, amplitudes, their standard
         errors, number of samples)``."""
-        names = names or self.names
-        segs = self.segments(z_lo, z_hi)
-        n_t = len(templates)
-        if not segs:
-            return np.zeros(1), np.zeros(n_t), np.full(n_t, np.inf), 0
-        mid, half = 0.5 * (z_lo + z_hi), max(0.5 * (z_hi - z_lo), 1e-9)
-        sizes = [(seg.stop - seg.start) for seg in segs for _ in names]
-        rows = sum(sizes)
-        n_poly = sum(_degree(nm, z_hi - z_lo) + 1 for _ in segs for nm in names)
-        D = np.zeros((rows, n_t + n_poly))
-        y = np.empty(rows)
-        row, pc = 0, n_t
-        for seg in segs:
-            paths = [self.smoothed_path(t, seg) for t, _ in templates]
-            u = (seg.z - mid) / half
-            n = seg.stop - seg.start
-            for nm in names:
-                w = 1.0 / self.sigma[nm]
-                y[row:row + n] = w * self.data[(seg.level, nm)][seg.start:seg.stop]
-                for j, (p, (_, side)) in enumerate(zip(paths, templates)):
-                    D[row:row + n, j] = (w * _coeff(nm, side)) * p
-                deg = _degree(nm, z_hi - z_lo)
-                D[row:row + n, pc:pc + deg + 1] = w * np.vander(u, deg + 1, increasing=True)
-                row += n
-                pc += deg + 1
-        if not free_amplitude:
-            fixed = D[:, :n_t].sum(axis=1)
-            coef, _ = _normal_solve(D[:, n_t:], y - fixed)
-            res = y - fixed - D[:, n_t:] @ coef
-            return res, np.ones(n_t), np.zeros(n_t), rows
-        coef, cov = _normal_solve(D, y)
-        res = y - D @ coef
-        # Standard errors scaled by the fit's own residual (noise and background alike), with the samples
-        # correlated over CORRELATION_LENGTH of guide.
-        guide = sum(float(seg.z[-1] - seg.z[0]) for seg in segs) * len(names)
-        per_sample = max(guide / rows, 1e-9)
-        inflate = max(CORRELATION_LENGTH / per_sample, 1.0)
-        s2 = float(res @ res) / max(rows - D.shape[1], 1)
-        se = np.sqrt(np.clip(np.diag(cov)[:n_t] * s2 * inflate, 0, None))
-        return res, coef[:n_t], se, rows
+        return Window(self, z_lo, z_hi, names or self.names).fit(templates, free_amplitude)
 
     # ------------------------------------------------------------ one fault
     def fit_shape(self, kind: str, z_guess: float, length_guess: float, size_guess: float,
@@ -222,15 +183,17 @@ class Fitter:
                 L = float(np.clip(x[1], lo_b, hi_b)) if has_len else 0.0
                 return Template(kind, float(x[0]), L, size)
 
-            def residual(x, templ=templ, lo_w=lo_w, hi_w=hi_w):
-                res, *_ = self.solve([(templ(x), side), *others], lo_w, hi_w, names)
+            window = Window(self, lo_w, hi_w, names)
+
+            def residual(x, templ=templ, window=window):
+                res, *_ = window.fit([(templ(x), side), *others])
                 return res
 
             lb = [z0 - shift, lo_b] if has_len else [z0 - shift]
             ub = [z0 + shift, L_hi] if has_len else [z0 + shift]
             x0 = np.clip([z0, L0] if has_len else [z0], np.array(lb) + 1e-6, np.array(ub) - 1e-6)
             sol = scipy.optimize.least_squares(residual, x0, bounds=(lb, ub), diff_step=1e-3, x_scale="jac",
-                                               xtol=1e-5, ftol=1e-6, max_nfev=40)
+                                               xtol=1e-4, ftol=1e-5, max_nfev=30)
             t = templ(sol.x)
             # The size, its error and the RSS from the template's own window (a tight one: a neighbour not
             # yet found weighs little there).
@@ -263,20 +226,74 @@ class Fitter:
         return side, abs(rss["A"] - rss["B"])
 
 
-def _normal_solve(D: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Least squares by the normal equations (a handful of columns, thousands of rows: far cheaper than an
-    SVD), columns scaled to unit norm first; returns the coefficients and ``(D^T D)^-1``."""
-    norms = np.sqrt(np.einsum("ij,ij->j", D, D))
-    norms[norms == 0] = 1.0
-    Ds = D / norms
-    G = Ds.T @ Ds
-    G[np.diag_indices_from(G)] += 1e-12
-    try:
-        inv = np.linalg.inv(G)
-    except np.linalg.LinAlgError:
-        inv = np.linalg.pinv(G)
-    coef = inv @ (Ds.T @ y)
-    return coef / norms, inv / np.outer(norms, norms)
+class Window:
+    """One window of guide, ``z_lo`` to ``z_hi`` (m): each level's data in the channels ``names`` and their
+    polynomial baselines, set up once so that every trial of a template's shape costs one column.
+
+    The baselines are projected out beforehand, block by block (each level and channel has its own
+    polynomial: an orthonormal basis of its columns): a template's amplitude is then the least-squares
+    coefficient of its projected column, exactly the joint fit's.
+    """
+
+    def __init__(self, fitter: Fitter, z_lo: float, z_hi: float, names: tuple[str, ...]):
+        self.fitter, self.names = fitter, names
+        self.segs = fitter.segments(z_lo, z_hi)
+        mid, half = 0.5 * (z_lo + z_hi), max(0.5 * (z_hi - z_lo), 1e-9)
+        self.blocks = []  # (segment index, name, row slice, weight, orthonormal baseline basis)
+        ys, row, self.n_poly = [], 0, 0
+        for k, seg in enumerate(self.segs):
+            u = (seg.z - mid) / half
+            n = seg.stop - seg.start
+            for nm in names:
+                w = 1.0 / fitter.sigma[nm]
+                deg = _degree(nm, z_hi - z_lo)
+                Q, _ = np.linalg.qr(np.vander(u, deg + 1, increasing=True))
+                y = w * fitter.data[(seg.level, nm)][seg.start:seg.stop]
+                ys.append(y - Q @ (Q.T @ y))
+                self.blocks.append((k, nm, slice(row, row + n), w, Q))
+                row += n
+                self.n_poly += deg + 1
+        self.rows = row
+        self.y_perp = np.concatenate(ys) if ys else np.zeros(0)
+        guide = sum(float(seg.z[-1] - seg.z[0]) for seg in self.segs) * len(names)
+        per_sample = max(guide / max(self.rows, 1), 1e-9)
+        self.inflate = max(CORRELATION_LENGTH / per_sample, 1.0)
+
+    def projected_columns(self, templates: list[tuple[Template, str]]) -> np.ndarray:
+        """The templates' weighted columns with every block's baseline projected out."""
+        C = np.zeros((self.rows, len(templates)))
+        for j, (t, side) in enumerate(templates):
+            paths = {}
+            for k, nm, rows, w, Q in self.blocks:
+                if k not in paths:
+                    paths[k] = self.fitter.smoothed_path(t, self.segs[k])
+                c = (w * _coeff(nm, side)) * paths[k]
+                C[rows, j] = c - Q @ (Q.T @ c)
+        return C
+
+    def fit(self, templates: list[tuple[Template, str]], free_amplitude: bool = True):
+        """``(residual vector, amplitudes, their standard errors, number of samples)`` (see ``Fitter.solve``)."""
+        n_t = len(templates)
+        if not self.rows:
+            return np.zeros(1), np.zeros(n_t), np.full(n_t, np.inf), 0
+        if n_t == 0:
+            return self.y_perp, np.zeros(0), np.zeros(0), self.rows
+        C = self.projected_columns(templates)
+        if not free_amplitude:
+            return self.y_perp - C.sum(axis=1), np.ones(n_t), np.zeros(n_t), self.rows
+        G = C.T @ C
+        G[np.diag_indices_from(G)] += 1e-300
+        try:
+            inv = np.linalg.inv(G)
+        except np.linalg.LinAlgError:
+            inv = np.linalg.pinv(G)
+        amp = inv @ (C.T @ self.y_perp)
+        res = self.y_perp - C @ amp
+        # Standard errors scaled by the fit's own residual (noise and background alike), with the samples
+        # correlated over CORRELATION_LENGTH of guide.
+        s2 = float(res @ res) / max(self.rows - n_t - self.n_poly, 1)
+        se = np.sqrt(np.clip(np.diag(inv) * s2 * self.inflate, 0, None))
+        return res, amp, se, self.rows
 
 
 def _degree(name: str, window: float) -> int:

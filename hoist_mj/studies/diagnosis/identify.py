@@ -69,6 +69,13 @@ def identify(record: Record, config: Config, faults: tuple, params: tuple[str, .
     Returns ``{"params": {name: {"value", "sigma", "start", "unit"}}, "residual": {...}, "config": Config,
     "evaluations": n, ...}``; ``config`` is the fitted config (the record's motion, the faults).
     """
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _identify(record, config, faults, params, dampers, progress)
+
+
+def _identify(record, config, faults, params, dampers, progress) -> dict:
     for p in params:
         if p not in IDENTIFIABLE:
             raise ParameterError(f"identify: {p!r} is not a parameter identify fits: allowed {', '.join(IDENTIFIABLE)}")
