@@ -134,12 +134,16 @@ def damper_currents(rec: Record, lag: DamperDynamicsParams, assumption: str) -> 
 
 
 def damper_forces(rec: Record, strokes: np.ndarray, rates: np.ndarray, lag: DamperDynamicsParams,
-                  assumption: str) -> np.ndarray:
+                  assumption: str, sigma: float = 0.0) -> np.ndarray:
     """Damper forces (N, ``(n, 4)``) at the given strokes and rates (:func:`damper_currents`; zero with no
-    damper fitted)."""
+    damper fitted).  ``sigma`` (samples): the currents are smoothed alike, so that with smoothed strokes the
+    result stands for the smoothed force (the force is affine in the current on its lower branch: a law
+    that switches every tick, as on-off skyhook does, would otherwise leave its switching in the channels)."""
     currents = damper_currents(rec, lag, assumption)
     if currents is None:
         return np.zeros_like(strokes)
+    if sigma > 0:
+        currents = np.clip(smooth(currents, sigma), mr_damper.I_MIN, mr_damper.I_MAX)
     return mr_damper.force(strokes, rates, currents)
 
 
@@ -209,7 +213,7 @@ def build_channels(rec: Record, hoist: HoistParams, lag: DamperDynamicsParams, p
         d = smooth(rec.strokes, sig)
         dd = smooth(rec.strokes, sig, 1, dt)
         ddd = smooth(rec.strokes, sig, 2, dt)
-        F = hoist.k_s * d + hoist.c_s * dd + damper_forces(rec, d, dd, lag, dampers)
+        F = hoist.k_s * d + hoist.c_s * dd + damper_forces(rec, d, dd, lag, dampers, sig)
         for level, (ia, ib) in LEVEL_SHOES.items():
             acc = ch.acc[level]
             # m_r xi'' + F per shoe, over k_r, through the tyre's lag: the tyre compressions (assumed k_r).

@@ -123,6 +123,16 @@ def _starts(kind_stat: str, L: float, z: float, value: float) -> list[tuple[str,
     return out
 
 
+def _partners(t: Template) -> list[tuple[str, float, float, float]]:
+    """Starts for the kinds most easily taken for ``t``'s, with the equivalent geometry: a bump and a bend of
+    the same half-width (``L_bend ~ 0.8 L_bump``), a step and a short ramp, a ramp and a bend."""
+    p, L, h = t.position, t.length, t.size
+    return {"bump": [("bend", p + 0.1 * L, 0.8 * L, h)],
+            "bend": [("bump", p - 0.12 * L, 1.25 * L, h), ("ramp", p, L, h)],
+            "step": [("ramp", p - 0.15, 0.3, h)],
+            "ramp": [("step", p + 0.5 * L, 0.0, h), ("bend", p, L, h)]}.get(t.kind, [])
+
+
 def _covers(t: Template, z: float, L: float) -> bool:
     """Whether template ``t`` spans the height ``z`` where a statistic of scale ``L`` fired (m)."""
     margin = max(0.5 * L, WINDOW_MARGIN)
@@ -239,7 +249,9 @@ def _refit(fitter: Fitter, found: list, lo: float, hi: float, sweeps: int = REFI
             screened = _screen(fitter, _starts("edge", scale, centre, t.size)
                                + [(t.kind, t.position, t.length, t.size)], centre, scale, keep=2)
             cands = {k: (k, zs, Ls, sz) for k, zs, Ls, sz in screened}
-            cands.setdefault(t.kind, (t.kind, t.position, t.length, t.size))
+            cands[t.kind] = (t.kind, t.position, t.length, t.size)
+            for start in _partners(t):  # the kinds most easily taken for this one, from its own geometry
+                cands.setdefault(start[0], start)
             fits = _fit_candidates(fitter, list(cands.values()))
             fits = {k: v for k, v in fits.items() if _covers(v[0], centre, scale)}
             if not fits:

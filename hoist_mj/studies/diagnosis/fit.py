@@ -179,9 +179,12 @@ class Fitter:
             pad = max(WINDOW_MARGIN, 0.5 * L0) + shift
             lo_w, hi_w = z0 - pad, z0 + (L_hi if has_len else 0.0) + pad
 
-            def templ(x, size=size):
+            # The unknowns are the start's offset from z0 and the length, both in metres near zero or
+            # one: least_squares takes its difference steps relative to them (1 mm here), not to the
+            # height up the shaft (which would make them tens of centimetres).
+            def templ(x, size=size, z0=z0):
                 L = float(np.clip(x[1], lo_b, hi_b)) if has_len else 0.0
-                return Template(kind, float(x[0]), L, size)
+                return Template(kind, z0 + float(x[0]), L, size)
 
             window = Window(self, lo_w, hi_w, names)
 
@@ -189,9 +192,9 @@ class Fitter:
                 res, *_ = window.fit([(templ(x), side), *others])
                 return res
 
-            lb = [z0 - shift, lo_b] if has_len else [z0 - shift]
-            ub = [z0 + shift, L_hi] if has_len else [z0 + shift]
-            x0 = np.clip([z0, L0] if has_len else [z0], np.array(lb) + 1e-6, np.array(ub) - 1e-6)
+            lb = [-shift, lo_b] if has_len else [-shift]
+            ub = [shift, L_hi] if has_len else [shift]
+            x0 = np.clip([0.0, L0] if has_len else [0.0], np.array(lb) + 1e-6, np.array(ub) - 1e-6)
             sol = scipy.optimize.least_squares(residual, x0, bounds=(lb, ub), diff_step=1e-3, x_scale="jac",
                                                xtol=1e-4, ftol=1e-5, max_nfev=30)
             t = templ(sol.x)

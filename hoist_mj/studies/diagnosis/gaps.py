@@ -48,6 +48,10 @@ from hoist_mj.studies.diagnosis.result import FoundFault, found_from_template
 from hoist_mj.studies.diagnosis.templates import Template
 
 HIGHPASS_S = 0.005
+#: Least spread (m/s^2) of a spike sum the knocks are measured against: a record without sensor noise (a
+#: simulation with ideal sensors) would otherwise make every ripple significant; a quarter of a MEMS
+#: accelerometer's noise over three samples (0.022 m/s^2 per sample, ``SensorParams.realistic``).
+SPREAD_FLOOR = 0.25 * 0.022 * 3 ** 0.5
 SPIKE_SAMPLES = 3
 #: Sum of the two crossings' projections (robust sigmas) a joint must reach, and each crossing's least.
 THRESHOLD = 8.0
@@ -143,7 +147,7 @@ def find_gaps(record, ch, hoist, found: list[tuple[Template, str]], lo: float, h
     dt = record.dt
     sums = {"top": _spike_sum(record.acc_top - np.mean(record.acc_top), dt),
             "bottom": _spike_sum(record.acc_bottom - np.mean(record.acc_bottom), dt)}
-    spread = {lv: max(1.4826 * np.median(np.abs(s - np.median(s))), 1e-12) for lv, s in sums.items()}
+    spread = {lv: max(1.4826 * np.median(np.abs(s - np.median(s))), SPREAD_FLOOR) for lv, s in sums.items()}
     x = np.vstack([sums["top"] / spread["top"], sums["bottom"] / spread["bottom"]])
     patterns = knock_patterns(hoist, dt)
     # Projection on each crossing's pattern for a joint in guide A (guide B: the opposite sign).

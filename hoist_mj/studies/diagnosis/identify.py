@@ -1,17 +1,29 @@
 """``identify``: known faults, unknown plant: the named plant parameters fitted to a record.
 
-The other direction of ``diagnose``.  With the faults known (a surveyed joint,
-a faults file from ``diagnose``), the record is re-simulated on the analytic
-model (:mod:`hoist_mj.studies.diagnosis.resimulate`: the record's motion and
-currents, ideal sensors) and the named parameters of ``[hoist]`` are fitted by
-``scipy.optimize.least_squares`` (trust region, in log space: every parameter
-stays positive and is fitted in relative steps) to every channel of the record
-at once: each channel's misfit, its mean removed, over that channel's RMS.
+The other direction of ``diagnose``, by two routes:
 
-Uncertainty: the Gauss-Newton covariance at the optimum, ``s^2 (J^T J)^-1``,
-with the residual's own variance and its samples counted as independent only
-once per integrated autocorrelation time (the misfit is far from white), so
-the standard errors are not flattered by the sampling rate.
+* **read directly** (a record with strokes; ``m``, ``J``, ``k_r``): the strokes give
+  every buffer force (``k_s delta + c_s delta' + f_damper``), so the container's own
+  equations, ``m x_c'' = F_1 - F_2 + F_3 - F_4`` and ``J theta'' = l_h2 (F_3 - F_4) -
+  l_h1 (F_1 - F_2)``, give the mass and the inertia from the two accelerometers
+  (both sides smoothed over ``SMOOTH_S`` alike, which keeps the equation; the
+  regression of force on acceleration, reverse-regressed so the accelerometers'
+  noise does not bias it); ``k_r`` comes from the two shoe levels' agreement on
+  the same guide (:mod:`hoist_mj.studies.diagnosis.scale`).  No guide face enters:
+  the background irregularity no faults file lists cannot pull them;
+* **fitted** (the other parameters, and every one without strokes): the record is
+  re-simulated on the analytic model with the known faults
+  (:mod:`hoist_mj.studies.diagnosis.resimulate`: the record's motion and currents,
+  ideal sensors), the directly read values held, and the named parameters fitted by
+  ``scipy.optimize.least_squares`` (trust region, in log space: every parameter
+  stays positive and is fitted in relative steps) to every channel at once over the
+  faults' passages: each channel's misfit, its mean removed, over its RMS.
+
+Uncertainty of a fitted value: the Gauss-Newton covariance at the optimum,
+``s^2 (J^T J)^-1``, with the residual's own variance and its samples counted as
+independent only once per integrated autocorrelation time (the misfit is far from
+white).  Of a read value: the regression's residual spread, the same way (the mass,
+the inertia), or the scale's standard error (``k_r``).
 """
 
 from __future__ import annotations
@@ -83,8 +95,77 @@ def _identify(record, config, faults, params, dampers, progress) -> dict:
     data["scenario"], motion_error = scenario_table(record, config, extra_s=0.0)
     data["faults"] = [f.as_table() for f in faults]
     base = config_from_dict(data)
+    units = {f.name: f.metadata.get("unit", "-") for f in dataclasses.fields(HoistParams)}
     start = {p: float(getattr(base.hoist, p)) for p in params}
-    meas = [(name, v - np.mean(v)) for name, v in _channels(record)]
+    read = read_directly(record, base, dampers, params) if record.strokes is not None else {}
+    out_params = {p: {**v, "start": start[p], "unit": units[p], "method": "read from the record's equations",
+                      "at_bound": False} for p, v in read.items()}
+    held = _with(base, {p: v["value"] for p, v in read.items()}) if read else base
+    fit = [p for p in params if p not in read]
+    evaluations, cost0, cost, converged, message = 0, float("nan"), float("nan"), True, "nothing left to fit"
+    if fit:
+        values, sig, evaluations, cost0, cost, converged, message, at_bound = _fit(record, held, fit, dampers,
+                                                                                   progress)
+        for p in fit:
+            out_params[p] = {"value": values[p], "sigma": sig[p], "start": start[p], "unit": units[p],
+                             "method": "least squares on the re-simulation", "at_bound": at_bound[p]}
+    fitted = _with(base, {p: out_params[p]["value"] for p in params})
+    _, model = resimulate(record, fitted, dampers)
+    _, model0 = resimulate(record, base, dampers)
+    return {"params": {p: out_params[p] for p in params}, "config": fitted, "evaluations": evaluations,
+            "cost_start": cost0, "cost": cost, "motion_error_m": motion_error,
+            "residual": fit_report(record, model), "residual_start": fit_report(record, model0),
+            "converged": converged, "message": message}
+
+
+#: Smoothing (s) of both sides of the container's equations when the mass and inertia are read directly:
+#: the equation holds through any filter applied alike, and 20 ms takes out most of the sensors' noise.
+SMOOTH_S = 0.02
+
+
+def read_directly(record: Record, config: Config, dampers: str, params: tuple[str, ...]) -> dict:
+    """``{param: {"value", "sigma"}}`` for ``m``, ``J``, ``k_r`` among ``params`` (see the module docstring)."""
+    from hoist_mj.studies.diagnosis.channels import SMOOTH_S as CHANNEL_S
+    from hoist_mj.studies.diagnosis.channels import build_channels, damper_forces, smooth
+    from hoist_mj.studies.diagnosis.resimulate import record_heights
+    from hoist_mj.studies.diagnosis.scale import estimate_scale
+
+    h, dt = config.hoist, record.dt
+    out = {}
+    if "m" in params or "J" in params:
+        sig = max(CHANNEL_S / dt, 1.0)
+        d, dd = smooth(record.strokes, sig), smooth(record.strokes, sig, 1, dt)
+        F = h.k_s * d + h.c_s * dd + damper_forces(record, d, dd, config.scenario.damper, dampers, sig)
+        span = h.l_h1 + h.l_h2
+        heavy = SMOOTH_S / dt
+        at = smooth(smooth(record.acc_top - record.acc_top.mean(), sig), heavy)
+        ab = smooth(smooth(record.acc_bottom - record.acc_bottom.mean(), sig), heavy)
+        F = smooth(F, heavy)
+        equations = {"m": ((h.l_h1 * at + h.l_h2 * ab) / span, F[:, 0] - F[:, 1] + F[:, 2] - F[:, 3]),
+                     "J": ((at - ab) / span, h.l_h2 * (F[:, 2] - F[:, 3]) - h.l_h1 * (F[:, 0] - F[:, 1]))}
+        for p in ("m", "J"):
+            if p not in params:
+                continue
+            acc, force = equations[p]
+            value = float(force @ force) / float(acc @ force)
+            res = force / value - acc
+            n_eff = _effective_samples(res, 1)
+            # Var(slope) = s^2 / sum(acc^2) with s^2 = RSS / n per sample, times n / n_eff for the correlation.
+            sigma = value * math.sqrt(float(res @ res) / max(n_eff, 2.0) / max(float(acc @ acc), 1e-300))
+            out[p] = {"value": value, "sigma": sigma}
+    if "k_r" in params:
+        ch = build_channels(record, h, config.scenario.damper, record_heights(record, config), dampers=dampers)
+        scale = estimate_scale(ch)
+        if scale["used"]:
+            out["k_r"] = {"value": h.k_r / scale["r"], "sigma": h.k_r * scale["se"] / scale["r"] ** 2}
+    return out
+
+
+def _fit(record, base, params, dampers, progress):
+    """Least squares of ``params`` on the re-simulation (see the module docstring)."""
+    start = {p: float(getattr(base.hoist, p)) for p in params}
+    mask = passage_mask(base, record.n)
+    meas = [(name, (v - np.mean(v))[mask]) for name, v in _channels(record)]
     scales = {name: max(float(np.sqrt(np.mean(v * v))), 1e-12) for name, v in meas}
     evaluations = {"n": 0}
 
@@ -100,7 +181,7 @@ def _identify(record, config, faults, params, dampers, progress) -> dict:
             progress(evaluations["n"])
         parts = []
         for (name, m), (_, s) in zip(meas, _channels(model)):
-            parts.append(((s - np.mean(s)) - m) / scales[name])
+            parts.append(((s - np.mean(s))[mask] - m) / scales[name])
         return np.concatenate(parts)
 
     x0 = np.zeros(len(params))
@@ -109,7 +190,6 @@ def _identify(record, config, faults, params, dampers, progress) -> dict:
     sol = scipy.optimize.least_squares(residual, x0, bounds=(-bound, bound), diff_step=1e-4, x_scale=1.0,
                                        xtol=1e-6, ftol=1e-8, max_nfev=60)
     values = {p: start[p] * math.exp(xi) for p, xi in zip(params, sol.x)}
-    fitted = _with(base, values)
     res = sol.fun
     n_eff = _effective_samples(res, len(meas))
     s2 = float(res @ res) / max(n_eff - len(params), 1)
@@ -117,18 +197,33 @@ def _identify(record, config, faults, params, dampers, progress) -> dict:
         cov_log = np.linalg.inv(sol.jac.T @ sol.jac) * s2 * (len(res) / n_eff)
     except np.linalg.LinAlgError:
         cov_log = np.full((len(params), len(params)), np.inf)
-    units = {f.name: f.metadata.get("unit", "-") for f in dataclasses.fields(HoistParams)}
-    out_params = {}
+    sigma, at_bound = {}, {}
     for i, p in enumerate(params):
         sig_log = math.sqrt(max(cov_log[i, i], 0.0)) if np.isfinite(cov_log[i, i]) else float("inf")
-        out_params[p] = {"value": values[p], "sigma": values[p] * sig_log, "start": start[p], "unit": units[p],
-                         "at_bound": bool(abs(sol.x[i]) > 0.999 * bound)}
-    _, model = resimulate(record, fitted, dampers)
-    _, model0 = resimulate(record, base, dampers)
-    return {"params": out_params, "config": fitted, "evaluations": evaluations["n"],
-            "cost_start": float(0.5 * r0 @ r0), "cost": float(sol.cost), "motion_error_m": motion_error,
-            "residual": fit_report(record, model), "residual_start": fit_report(record, model0),
-            "converged": bool(sol.success), "message": str(sol.message)}
+        sigma[p] = values[p] * sig_log
+        at_bound[p] = bool(abs(sol.x[i]) > 0.999 * bound)
+    return (values, sigma, evaluations["n"], float(0.5 * r0 @ r0), float(sol.cost), bool(sol.success),
+            str(sol.message), at_bound)
+
+
+#: The misfit is taken over each known fault's passage: from its first roller meeting it to this many seconds
+#: after its last leaves (the container's sway decays over a few seconds); elsewhere the record is the
+#: background irregularity no faults file knows, which would pull the plant to explain it.
+AFTER_S = 2.0
+BEFORE_S = 0.2
+
+
+def passage_mask(config: Config, n: int) -> np.ndarray:
+    """Samples (of ``n``) within the known faults' passages (see ``AFTER_S``); all if there is none."""
+    from hoist_mj.model.guide import fault_times
+
+    dt = config.scenario.control_period
+    t = np.arange(n) * dt
+    mask = np.zeros(n, bool)
+    for t0, t1 in fault_times(config.hoist, config.scenario):
+        if np.isfinite(t0):
+            mask |= (t >= t0 - BEFORE_S) & (t <= (t1 if np.isfinite(t1) else t[-1]) + AFTER_S)
+    return mask if mask.any() else np.ones(n, bool)
 
 
 def _effective_samples(res: np.ndarray, channels: int) -> float:

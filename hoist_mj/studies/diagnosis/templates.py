@@ -6,13 +6,15 @@ path is what a roller centre of radius ``R`` follows over that face:
 
 * ``step``: the closed-form envelope (:meth:`hoist_mj.model.faults.Step.exact_envelope`),
   an arc of ``sqrt(2 R |h|)`` at the edge;
-* ``bump`` (``h sin^2(pi s / L)``): the face itself where its curvature radius
-  ``L^2 / (2 pi^2 |h|)`` exceeds ``2 R``, else the roller's envelope computed on a
-  2 mm grid (a short high crest is wider under the roller, a short dent shallower);
-* ``bend`` (``A sin(pi s / L)``) and ``ramp`` (linear over ``L``): the face
-  itself.  The roller rounds their end kinks over ``R * slope`` (9 mm for the
-  steepest drawn) and by ``R slope^2 / 8`` (< 0.1 mm), below the 4 ms
-  smoothing of every channel.
+* ``bump`` (``h sin^2(pi s / L)``), ``bend`` (``A sin(pi s / L)``), ``ramp``
+  (linear over ``L``): the roller-centre envelope of the smooth face, exactly
+  (:func:`smooth_envelope`: the centre sits ``R`` along the face's normal from
+  the contact point, which lies up-slope of the centre, so on a slope ``f'`` the
+  path stands ``~ R f'^2 / 2`` above the face: 0.3 mm on a ramp of 20 mm over
+  0.3 m), with the circle over each kink (a bend's ends, a ramp's); a bump
+  sharper than the roller (curvature radius ``L^2 / (2 pi^2 |h|)`` below ``2 R``)
+  through the envelope of its face computed on a 1 mm grid instead (a short
+  high crest is wider under the roller, a short dent shallower).
 
 Open joints (``gap``) are found from the accelerations (:mod:`hoist_mj.studies.diagnosis.gaps`).
 """
@@ -32,8 +34,8 @@ KINDS = (*SHAPE_KINDS, "gap")
 #: The size field of each kind in the project's fault schema (``length`` where the kind has one).
 SIZE_FIELD = {"step": "height", "ramp": "height", "bump": "height", "bend": "amplitude", "gap": "width"}
 HAS_LENGTH = {"step": False, "ramp": True, "bump": True, "bend": True, "gap": False}
-#: Grid (m) of the bump's roller envelope.
-ENVELOPE_GRID = 0.002
+#: Grid (m) of the bump's roller envelope (error ~ grid^2 / (8 R) plus the interpolation between points).
+ENVELOPE_GRID = 0.001
 
 
 @dataclass(frozen=True)
@@ -78,20 +80,57 @@ def path(t: Template, z: np.ndarray, R: float) -> np.ndarray:
         return Step(height=h, position=p).exact_envelope(z, R)[0]
     if k == "gap":
         return Gap(width=h, position=p).exact_envelope(z, R)[0]
-    s = (z - p) / L
-    if k == "ramp":
-        return h * np.clip(s, 0.0, 1.0)
-    inside = (s > 0.0) & (s < 1.0)
-    if k == "bend":
-        return np.where(inside, h * np.sin(np.pi * np.clip(s, 0.0, 1.0)), 0.0)
-    face = np.where(inside, h * np.sin(np.pi * np.clip(s, 0.0, 1.0)) ** 2, 0.0)
-    if h == 0.0 or L * L / (2.0 * math.pi**2 * abs(h)) > 2.0 * R:
-        return face
+    if h == 0.0:
+        return np.zeros_like(z)
+    if k != "bump" or L * L / (2.0 * math.pi**2 * abs(h)) > 2.0 * R:
+        return smooth_envelope(k, p, L, h, z, R)
     # A crest (or dent) sharper than the roller: its envelope on a grid.
     zg = np.arange(p - 1.5 * R, p + L + 1.5 * R + ENVELOPE_GRID, ENVELOPE_GRID)
     sg = (zg - p) / L
     fg = np.where((sg > 0) & (sg < 1), h * np.sin(np.pi * np.clip(sg, 0.0, 1.0)) ** 2, 0.0)
     return np.interp(z, zg, envelope_on_grid(fg, ENVELOPE_GRID, R), left=0.0, right=0.0)
+
+
+#: Spacing (m) of the contact points the smooth envelope is traced from.
+TRACE_GRID = 0.002
+
+
+def _face(kind: str, s: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """A kind's face and its slope per unit ``s`` (the normalised position along the fault, 0 to 1)."""
+    if kind == "ramp":
+        return h * s, np.full(s.shape, h)
+    if kind == "bend":
+        return h * np.sin(np.pi * s), h * np.pi * np.cos(np.pi * s)
+    return h * np.sin(np.pi * s) ** 2, h * np.pi * np.sin(2.0 * np.pi * s)
+
+
+def smooth_envelope(kind: str, p: float, L: float, h: float, z: np.ndarray, R: float) -> np.ndarray:
+    """Roller-centre path (m) over a bump, bend or ramp from ``p`` over ``L`` (m) of size ``h`` (m), at ``z``.
+
+    The face is traced at contact points ``zc`` (every ``TRACE_GRID``): a roller touching there has its
+    centre ``R`` along the normal, at ``z = zc - R sin(a)``, path ``f(zc) - R (1 - cos(a))``, ``tan(a) = f'``
+    (exact wherever the face bends more gently than the roller: its curvature radius above ``R``).  Each
+    kink (a bend's and a ramp's two ends) adds the circle over its corner; the path is the highest of
+    these at every height, as the envelope's definition says (``hoist_mj.model.faults.base``)."""
+    z = np.asarray(z, dtype=float)
+    final = h if kind == "ramp" else 0.0
+    n = max(int(math.ceil(L / TRACE_GRID)), 8) + 1
+    s = np.linspace(0.0, 1.0, n)
+    f, df = _face(kind, s, h)
+    a = np.arctan(df / L)
+    zs = p + L * s - R * np.sin(a)
+    ys = f - R * (1.0 - np.cos(a))
+    # The flat lines either side (their contact points straight under the centre), the traced middle ...
+    out = np.full(z.shape, -np.inf)
+    out[z <= p] = 0.0
+    out[z >= p + L] = np.maximum(out[z >= p + L], final)
+    middle = (z >= zs[0]) & (z <= zs[-1])
+    out[middle] = np.maximum(out[middle], np.interp(z[middle], zs, ys))
+    if kind != "bump":  # ... and the circles over the corners (a bump joins its lines smoothly)
+        for zk, yk in ((p, 0.0), (p + L, final)):
+            near = np.abs(z - zk) < R
+            out[near] = np.maximum(out[near], yk - R + np.sqrt(R * R - (z[near] - zk) ** 2))
+    return out
 
 
 def envelope_on_grid(face: np.ndarray, dz: float, R: float) -> np.ndarray:
