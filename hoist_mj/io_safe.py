@@ -9,9 +9,16 @@ interruption (Ctrl-C, a full disk, an exception) removes the temporary, so a
 file carrying its final name is always whole; a temporary left by a killed
 process is removed the next time the same file is written.
 
+The data is flushed to disk (``fsync``) before the rename, so after a crash
+the final name holds the old file or the whole new one, never an empty one.
+A table that grows as a long run goes (the sweep's ``results.csv``) is
+appended to through :class:`AppendStream`, one ``write`` call per whole row.
+
 JSON is strict (RFC 8259): NaN and infinities, which ``json.dumps`` would write
 as the bare tokens ``NaN`` / ``Infinity`` that strict parsers reject, are
-written as ``null``.
+written as ``null``.  :func:`dumps` is the one JSON encoder of every output
+(files and the ``--json`` of every command); ``tests/hostile/test_one_writer.py``
+fails on any other writer in the package.
 """
 
 from __future__ import annotations
@@ -106,6 +113,18 @@ def _alive(pid: int) -> bool:
     return True
 
 
+_TEMPORARY = re.compile(r"^\.(?P<stem>.+)" + re.escape(_TMP_TAG) + r"(?P<pid>\d+)(?P<suffix>\.[^.]*)?$")
+
+
+def temporaries_in(folder: str | Path) -> list[Path]:
+    """Every temporary (:func:`temporary_name`) in ``folder``, whatever process wrote it (a caller
+    holding the folder's lock knows no live writer owns them)."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        return []
+    return sorted(p for p in folder.iterdir() if p.is_file() and _TEMPORARY.match(p.name))
+
+
 def remove_stale_temporaries(path: Path) -> list[Path]:
     """Remove temporaries of ``path`` left by processes that no longer run; returns what was removed."""
     pattern = re.compile(re.escape(f".{path.stem}{_TMP_TAG}") + r"(\d+)" + re.escape(path.suffix) + "$")
@@ -143,6 +162,7 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     tmp = temporary_name(path)
     try:
         yield tmp
+        _fsync(tmp)  # the data is on disk before the name points at it
         os.replace(tmp, path)
     except BaseException as exc:  # Ctrl-C included: never leave a partial file behind
         try:
@@ -154,12 +174,25 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
         raise
 
 
-def write_text(path: str | Path, text: str) -> Path:
-    """Write ``text`` (UTF-8) to ``path`` atomically."""
+def _fsync(tmp: Path) -> None:
+    fd = os.open(tmp, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def write_bytes(path: str | Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically."""
     path = Path(path)
     with atomic_path(path) as tmp:
-        tmp.write_text(text, encoding="utf-8")
+        tmp.write_bytes(data)
     return path
+
+
+def write_text(path: str | Path, text: str) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` atomically."""
+    return write_bytes(path, text.encode("utf-8"))
 
 
 def write_json(path: str | Path, obj: Any, indent: int | None = 2) -> Path:
@@ -173,6 +206,34 @@ def save_figure(fig, path: str | Path, **savefig_kwargs) -> Path:
     with atomic_path(path) as tmp:
         fig.savefig(tmp, **savefig_kwargs)
     return path
+
+
+class AppendStream:
+    """A file that grows by whole lines as a long run goes (an existing file, opened for appending).
+
+    Each :meth:`append` is one ``os.write`` of whole lines on a descriptor
+    opened with ``O_APPEND``: a signal or a killed process cannot split a
+    line, and a short write (a full disk) is an :class:`OutputError` naming
+    the file.  Start the file whole with :func:`write_bytes` first.
+    """
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        try:
+            self._fd = os.open(self.path, os.O_WRONLY | os.O_APPEND)
+        except OSError as exc:
+            raise OutputError(f"{self.path}: cannot open to append: {_why(exc)}") from None
+
+    def append(self, data: bytes) -> None:
+        try:
+            n = os.write(self._fd, data)
+        except OSError as exc:
+            raise OutputError(f"{self.path}: cannot write: {_why(exc)}") from None
+        if n != len(data):
+            raise OutputError(f"{self.path}: short write ({n} of {len(data)} bytes): is the disk full?")
+
+    def close(self) -> None:
+        os.close(self._fd)
 
 
 # ----------------------------------------------------------- strict JSON

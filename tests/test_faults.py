@@ -158,7 +158,7 @@ def test_profile_csv_relative_to_the_toml_and_errors_name_file_and_line(tmp_path
     with pytest.raises(ParameterError, match=r"line 1: header 'z,y' is invalid"):
         load_config(tmp_path / "c.toml")
     (tmp_path / "s.csv").unlink()
-    with pytest.raises(InputFileError, match="profile file not found"):
+    with pytest.raises(InputFileError, match=r"c.toml: faults\[0\]: profile file .*s.csv: no such file"):
         load_config(tmp_path / "c.toml")
 
 

@@ -191,6 +191,11 @@ _DRIVER = textwrap.dedent("""
 """).replace("ONE_ROW_FIT", repr(str(ONE_ROW_FIT)))
 
 
+def _record_files(folder):
+    """The case records in ``folder`` (not the hidden temporaries io_safe writes them under first)."""
+    return [p for p in folder.glob("*.json") if not p.name.startswith(".")]
+
+
 @pytest.mark.parametrize("workers", [1, 2])
 def test_killed_driver_then_resume_gives_the_uninterrupted_table(tmp_path, workers):
     script = tmp_path / "driver.py"
@@ -201,7 +206,7 @@ def test_killed_driver_then_resume_gives_the_uninterrupted_table(tmp_path, worke
     try:
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline:
-            if len(list((cut / "cases").glob("*.json"))) >= 3:
+            if len(list(_record_files(cut / "cases"))) >= 3:
                 break
             assert proc.poll() is None, "driver ended before it could be interrupted"
             time.sleep(0.01)
@@ -238,9 +243,9 @@ def test_dask_worker_killed_mid_sweep_loses_no_case(small_cases, serial_table, t
 
         def watch():
             deadline = time.monotonic() + 60
-            while time.monotonic() < deadline and not list((tmp_path / "cases").glob("*.json")):
+            while time.monotonic() < deadline and not list(_record_files(tmp_path / "cases")):
                 time.sleep(0.005)
-            recorded = list((tmp_path / "cases").glob("*.json"))  # written atomically
+            recorded = list(_record_files(tmp_path / "cases"))  # written atomically
             done_at_kill.append(len(recorded))
             os.kill(int(json.loads(recorded[0].read_text())["worker"].rsplit(":", 1)[1]), signal.SIGKILL)
         threading.Thread(target=watch, daemon=True).start()
@@ -448,7 +453,7 @@ def test_sweep_json_agrees_with_results_csv_wherever_the_driver_is_stopped(tmp_p
     try:
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline:
-            if (out / "sweep.json").exists() and len(list((out / "cases").glob("*.json"))) >= kill_after:
+            if (out / "sweep.json").exists() and len(list(_record_files(out / "cases"))) >= kill_after:
                 break
             assert proc.poll() is None, "driver ended before it could be stopped"
             time.sleep(0.002)
@@ -471,8 +476,8 @@ def test_sweep_json_agrees_with_results_csv_wherever_the_driver_is_stopped(tmp_p
 
 def test_stale_temporaries_are_cleaned_on_resume(small_cases, tmp_path):
     sweep.run_sweep(small_cases[:2], tmp_path, sweep.ExecutorSpec(workers=1), progress=False)
-    stale = [tmp_path / "cases" / f"{small_cases[3].key}.json.tmp4242", tmp_path / "results.csv.tmp4242",
-             tmp_path / "sweep.json.tmp99"]
+    stale = [tmp_path / "cases" / f".{small_cases[3].key}.tmp4242.json", tmp_path / ".results.tmp4242.csv",
+             tmp_path / ".sweep.tmp99.json"]
     for p in stale:
         p.write_text("")  # what a kill during a write leaves
     res = sweep.run_sweep(small_cases, tmp_path, sweep.ExecutorSpec(workers=1), resume=True, progress=False)
@@ -480,17 +485,18 @@ def test_stale_temporaries_are_cleaned_on_resume(small_cases, tmp_path):
 
 
 def test_a_failed_write_leaves_the_old_file_whole_and_no_temporary(tmp_path, monkeypatch):
+    from hoist_mj import io_safe
     from hoist_mj.studies.sweep import store
 
     target = tmp_path / "r.json"
-    store.write_json_atomic(target, {"a": 1})
+    store.write_json(target, {"a": 1})
 
     def disk_full(fd):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(store.os, "fsync", disk_full)
+    monkeypatch.setattr(io_safe.os, "fsync", disk_full)
     with pytest.raises(OSError, match="No space left"):
-        store.write_json_atomic(target, {"a": 2, "b": "x" * 10_000})
+        store.write_json(target, {"a": 2, "b": "x" * 10_000})
     assert json.loads(target.read_text()) == {"a": 1} and list(tmp_path.iterdir()) == [target]
 
 
@@ -503,7 +509,7 @@ def test_pool_workers_and_resource_tracker_die_with_a_killed_driver(tmp_path):
     proc = subprocess.Popen([sys.executable, str(script), str(out), "2"], stderr=subprocess.DEVNULL)
     try:
         deadline = time.monotonic() + 120
-        while not list((out / "cases").glob("*.json")):
+        while not list(_record_files(out / "cases")):
             assert proc.poll() is None and time.monotonic() < deadline, "driver ended before it could be killed"
             time.sleep(0.01)
         children = psutil.Process(proc.pid).children(recursive=True)
@@ -543,7 +549,7 @@ def test_ctrl_c_prints_one_clean_line_and_leaves_no_process(tmp_path, executor_a
                             stderr=subprocess.PIPE, text=True, preexec_fn=_as_from_a_terminal)
     try:
         deadline = time.monotonic() + 120
-        while len(list((out / "cases").glob("*.json"))) < 2:
+        while len(list(_record_files(out / "cases"))) < 2:
             assert proc.poll() is None and time.monotonic() < deadline, "sweep ended before Ctrl-C"
             time.sleep(0.01)
         os.killpg(proc.pid, signal.SIGINT)

@@ -3,28 +3,24 @@
 from __future__ import annotations
 
 import os
+import sys
 import time
 
 from hoist_mj.errors import ParameterError
 from hoist_mj.io_safe import check_out_dir, dumps, write_json, write_text
+from hoist_mj.studies.benchmark import LEADERBOARDS
+from hoist_mj.studies.metrics import pct_text
 
-#: The realistic leaderboard's hardware: the dampers' lag (Dyke et al. 1996: eta = 50 1/s, 20 ms) and
-#: MEMS accelerometers with estimated velocities (``hoist_mj.model.sensors.SensorParams.realistic``).
-LEADERBOARDS = ("ideal", "realistic")
 DEFAULT_BUDGET = 20
+#: Largest seed: optuna's sampler takes 0 to 2**32 - 1, and controller i uses seed + i.
+MAX_SEED = 2 ** 32 - 1
 
 
 def realism(label: str) -> dict:
-    """Config sections that make a scenario ``label`` ("ideal": none; "realistic": lag and sensors)."""
-    if label == "ideal":
-        return {}
-    from hoist_mj.model.damper_dynamics import DamperDynamicsParams
-    from hoist_mj.model.sensors import SensorParams
+    """The hardware of leaderboard ``label`` (:func:`hoist_mj.studies.benchmark.hardware`)."""
+    from hoist_mj.studies.benchmark import hardware
 
-    lag, sens = DamperDynamicsParams.realistic(), SensorParams.realistic()
-    return {"damper": {"time_constant_up": lag.time_constant_up, "time_constant_down": lag.time_constant_down},
-            "sensors": {k: getattr(sens, k) for k in ("acc_noise", "acc_bias", "stroke_noise", "seed", "velocities",
-                                                      "highpass_hz", "rate_lowpass_hz")}}
+    return hardware(label)
 
 
 def add_benchmark_arguments(p) -> None:
@@ -45,9 +41,17 @@ def add_benchmark_arguments(p) -> None:
 
 
 def _markdown(board: dict) -> str:
-    rows = sorted(board["controllers"].items(), key=lambda kv: kv[1]["heldout_mean"])
+    def order(kv):
+        v = kv[1]["heldout_mean"]
+        return (v is None, v if v is not None else 0.0)
+
+    def num(v, fmt=".3f"):
+        return "n/a" if v is None else format(v, fmt)
+
+    rows = sorted(board["controllers"].items(), key=order)
     lines = [f"# Controller benchmark: {board['leaderboard']}", "",
              f"Objective: {board['objective']}.", "",
+             f"Hardware ({board['leaderboard']}, applied over every scenario): {board['hardware']}.", "",
              f"Budget: {board['budget']} tuning trials per law with free parameters; plant: {board['plant']}; "
              f"trained on {', '.join(board['scenarios']['train'])}; scored on the held-out "
              f"{', '.join(board['scenarios']['heldout'])}.", "",
@@ -58,18 +62,20 @@ def _markdown(board: dict) -> str:
         h = list(c["heldout"].values())
 
         def mean(k, h=h):
-            return sum(x[k] for x in h) / len(h)
+            defined = [x[k] for x in h if x[k] is not None]
+            return sum(defined) / len(defined) if defined else None
 
         params = ", ".join(f"{k} = {v:.4g}" for k, v in c["tuned_params"].items()) or "(nothing to tune)"
         warn = " ⚠" if any(x["warnings"] for x in h) else ""
-        lines.append(f"| {rank} | `{name}`{warn} | {c['heldout_mean']:.3f} | {c['train_score']:.3f} | "
-                     f"{mean('rms_reduction_pct'):.1f} | {mean('peak_reduction_pct'):.1f} | "
+        lines.append(f"| {rank} | `{name}`{warn} | {num(c['heldout_mean'])} | {num(c['train_score'])} | "
+                     f"{pct_text(mean('rms_reduction_pct'), 0).rstrip('% ')} | "
+                     f"{pct_text(mean('peak_reduction_pct'), 0).rstrip('% ')} | "
                      f"{mean('damper_energy'):.1f} | {mean('chatter'):.1f} | {params} |")
     lines += ["", "Per held-out scenario (score):", "",
               "| controller | " + " | ".join(board["scenarios"]["heldout"]) + " |",
               "|---|" + "---|" * len(board["scenarios"]["heldout"])]
     for name, c in rows:
-        lines.append(f"| `{name}` | " + " | ".join(f"{c['heldout'][s]['score']:.3f}"
+        lines.append(f"| `{name}` | " + " | ".join(num(c['heldout'][s]['score'])
                                                   for s in board["scenarios"]["heldout"]) + " |")
     return "\n".join(lines) + "\n"
 
@@ -82,7 +88,7 @@ def cmd_benchmark(args) -> int:
     from hoist_mj.cli.sweep_cmd import spec_from_args
     from hoist_mj.model.config_io import config_to_dict
     from hoist_mj.sim.plants import check_plant
-    from hoist_mj.studies.benchmark import load_scenarios, run_benchmark
+    from hoist_mj.studies.benchmark import hardware_given, load_scenarios, run_benchmark
     from hoist_mj.studies.sweep import SerialExecutor, executor
     from hoist_mj.views import benchmark_figures
 
@@ -95,14 +101,23 @@ def cmd_benchmark(args) -> int:
                              f"{', '.join(LEADERBOARDS)}")
     check_plant(args.plant)
     names = _controller_names(args.controllers, "--controllers") if args.controllers else list(controllers.NAMES)
-    scen = load_scenarios(args.scenarios, base=config_to_dict(_config(args)))
+    if not 0 <= args.seed <= MAX_SEED - len(names):
+        raise ParameterError(f"--seed {args.seed} is invalid: allowed an integer from 0 to {MAX_SEED - len(names)} "
+                             f"(controller i is tuned with seed + i; the tuner takes 0 to 2**32 - 1)")
+    spec = spec_from_args(args)  # a bad --workers is refused before --out is created
+    base = _config(args)
+    scen = load_scenarios(args.scenarios, base=config_to_dict(base))
+    for where in hardware_given(args.scenarios, base):
+        print(f"hoist-mj benchmark: warning: {where} sets [damper] or [sensors]: each leaderboard replaces them "
+              "with its own hardware (ideal: none of either; realistic: the 20 ms lag and MEMS sensors)",
+              file=sys.stderr)
     out = check_out_dir(args.out, "--out")
     n_tune = sum(1 for n in names if controllers.tuning_space(n))
     per_board = (len(scen.train) + len(scen.heldout) + (len(names) - n_tune) * len(scen.train)
                  + n_tune * args.budget * len(scen.train) + len(names) * len(scen.heldout))
     t0 = time.perf_counter()
     boards = {}
-    with executor(spec_from_args(args)) as ex:
+    with executor(spec) as ex:
         def map_fn(fn, items):
             futs = [ex.submit(fn, x) for x in items]
             if isinstance(ex, SerialExecutor):
@@ -127,7 +142,8 @@ def cmd_benchmark(args) -> int:
     summary = {label: {n: {"heldout_mean": c["heldout_mean"], "train_score": c["train_score"],
                            "tuned_params": c["tuned_params"]} for n, c in b["controllers"].items()}
                for label, b in boards.items()}
-    write_json(out / "benchmark.json", {"wall_time_s": wall, "leaderboards": summary,
+    hardware = {label: b["realism"] for label, b in boards.items()}
+    write_json(out / "benchmark.json", {"wall_time_s": wall, "leaderboards": summary, "hardware": hardware,
                                         "scenarios": scen.source, "budget": args.budget})
     if args.json:
         print(dumps({"wall_time_s": wall, "leaderboards": summary}))

@@ -278,10 +278,16 @@ def cmd_validate(args) -> int:
         return status
     print("Prototype (MuJoCo) against the analytic model, no damper force:")
     print(f"  {'signal':13s} {'NRMSE':>8s} {'peak err':>9s} {'f analytic':>11s} {'f prototype':>12s}  target met")
+    def pct(v, width):
+        return f"{'n/a':>{width}s} " if v is None else f"{100 * v:{width}.2f}%"
+
+    def hz(v, width):
+        return f"{'n/a':>{width}s}   " if v is None else f"{v:{width}.4f} Hz"
+
     for key in ("displacement", "acceleration"):
         r = report[key]
-        print(f"  {key:13s} {100 * r['nrmse']:7.2f}% {100 * r['peak_error']:8.2f}% {r['freq_analytic_hz']:9.4f} Hz "
-              f"{r['freq_prototype_hz']:10.4f} Hz  {'yes' if r['pass'] else 'NO'}")
+        print(f"  {key:13s} {pct(r['nrmse'], 7)} {pct(r['peak_error'], 8)} {hz(r['freq_analytic_hz'], 9)} "
+              f"{hz(r['freq_prototype_hz'], 10)}  {'yes' if r['pass'] else 'NO'}")
     print(f"  contact lost: {report['contact_lost']}; lowest roller contact force {report['min_roller_force_n']:.0f} N"
           f" (rim bounces <= 5 ms: {len(report['rim_bounces'])})")
     print(f"Wrote {args.out}/validation.json, displacement.png, acceleration.png")
@@ -420,10 +426,12 @@ def _export_args(p) -> None:
 
 
 def cmd_survey(args) -> int:
-    from hoist_mj.studies.survey import run_survey
+    from hoist_mj.studies.survey import check_bin_length, run_survey
 
     cfg = _config(args)
     names = _controller_names(args.controllers or "none,fuzzy_skyhook", "--controllers")
+    check_bin_length(args.bin, cfg, "--bin")  # before the runs, named as the user wrote it
+    _out_dir(args)
     bar = Progress(f"survey ({args.plant})", enabled=not args.json)
     title = f"Shaft survey: {args.config or 'default scenario'} ({args.plant})"
     doc = run_survey(cfg, args.out, names, plant_kind=args.plant, bin_length=args.bin, title=title, progress=bar)
@@ -436,7 +444,7 @@ def cmd_survey(args) -> int:
           f"peak roller force  run time")
     for n, c in doc["controllers"].items():
         m = c["metres_per_band"]
-        print(f"  {n:16s} {m['acceptable']:12.0f} {m['poor']:7.0f} {m['critical']:10.0f}  "
+        print(f"  {n:16s} {m['acceptable']:12.1f} {m['poor']:7.1f} {m['critical']:10.1f}  "
               f"{c['worst_peak_acc_m_s2']:7.3f} at {c['worst_position_m']:6.1f}  {c['peak_roller_force_n']:10.0f} N"
               f"  {c['wall_time_s']:7.1f} s")
     print(f"Wrote {args.out}/survey.csv, survey.png, survey.json")

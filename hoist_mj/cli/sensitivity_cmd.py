@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-import json
+import sys
 from pathlib import Path
 
 from hoist_mj.cli.sweep_cmd import add_executor_arguments, exit_status, interrupted, print_warnings, spec_from_args
 from hoist_mj.errors import ParameterError
+from hoist_mj.io_safe import dumps
 from hoist_mj.model.config_io import load_config
 from hoist_mj.sim.plants import PLANTS
-from hoist_mj.sim.signals import json_default
 from hoist_mj.studies.sensitivity import FACTORS, MARKS, PARAMETERS, peak_mechanism, run_sensitivity
 
 
@@ -18,7 +18,9 @@ def add_sensitivity_arguments(parser) -> None:
     parser.add_argument("--plant", choices=PLANTS, default="prototype",
                         help="the MuJoCo prototype (default, as the paper) or the analytic model")
     parser.add_argument("--parameters", metavar="A,B,...",
-                        help=f"comma-separated subset of {','.join(PARAMETERS)} (default: all)")
+                        help=f"comma-separated subset of {','.join(PARAMETERS)} (default: all; the fault's size "
+                             "is named by the first fault's kind: step_height, bump_height, ramp_height, "
+                             "bend_amplitude, gap_width, random_rms)")
     parser.add_argument("--factors", metavar="F,F,...",
                         help="multiples of each default, containing 1 (default: "
                              f"{','.join(f'{f:g}' for f in FACTORS)}, i.e. +/-50 %% plus +/-5 %% for the elasticity)")
@@ -56,11 +58,17 @@ def format_comparison(comparison: list[dict]) -> str:
 def cmd_sensitivity(args) -> int:
     """``hoist-mj sensitivity``: exit 0, 1 when some runs failed (reported, the rest written), 3 with
     ``--strict`` when some finished with a warning, 130 on Ctrl-C."""
+    from hoist_mj.studies.sensitivity import fault_size_note, make_cases
+
     cfg = load_config(args.config)
     params = [p.strip() for p in args.parameters.split(",") if p.strip()] if args.parameters else None
     factors = _floats(args.factors, "factors") if args.factors else FACTORS
     if getattr(args, "retry_failed", False) and not args.resume:
         raise ParameterError("--retry-failed needs --resume")
+    make_cases(cfg, params, factors, args.plant)  # every refusal (no fault, a bad name) before the folder
+    note = fault_size_note(cfg)
+    if note:
+        print(f"hoist-mj sensitivity: note: {note}", file=sys.stderr)
     out = Path(args.out)
     try:
         res = run_sensitivity(cfg, out, parameters=params, factors=factors, plant=args.plant,
@@ -73,12 +81,12 @@ def cmd_sensitivity(args) -> int:
     status = exit_status(len(failures), len(res.sweep.warned), getattr(args, "strict", False))
     print_warnings(res.sweep.warned)
     if args.json:
-        print(json.dumps({"parameters": res.table, "comparison": res.comparison,
+        print(dumps({"parameters": res.table, "comparison": res.comparison,
                           "peak_mechanism": peak_mechanism(res.context),
                           "failures": [{"case": dict(r["overrides"]), "error": r["error"]} for r in failures],
                           "warnings": [{"case": dict(r["overrides"]), "warning": r["warnings"]}
                                        for r in res.sweep.warned],
-                          "figures": [str(f) for f in res.figures]}, default=json_default))
+                          "figures": [str(f) for f in res.figures]}))
         return status
     print(f"One-at-a-time sensitivity of the first-impact peak acceleration, {args.plant} plant, no control")
     print(f"  {len(res.sweep.cases)} runs ({len(res.sweep.executed)} run now, {len(res.sweep.skipped)} resumed), "

@@ -7,16 +7,16 @@ Exit status: 0 when every case ran cleanly, 1 when some failed, 3 with
 
 from __future__ import annotations
 
-import json
 import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 
 from hoist_mj.errors import ParameterError
+from hoist_mj.io_safe import dumps
 from hoist_mj.model.config_io import config_to_dict, load_config
 from hoist_mj.sim.plants import PLANTS
-from hoist_mj.sim.signals import json_default
+from hoist_mj.studies.metrics import pct_text
 from hoist_mj.studies.sweep import (
     BASELINE,
     ExecutorSpec,
@@ -81,7 +81,7 @@ def spec_from_args(args) -> ExecutorSpec:
 
 
 def _dump(obj) -> str:
-    return json.dumps(obj, default=json_default)
+    return dumps(obj)
 
 
 def format_rows(result: SweepResult, grid_keys: Sequence[str], limit: int = 40) -> str:
@@ -95,7 +95,7 @@ def format_rows(result: SweepResult, grid_keys: Sequence[str], limit: int = 40) 
         cells = [f"{ov.get(k)!s:>14s}" for k in grid_keys] + [f"{rec['controller']:>14s}"]
         for k in ("rms", "max", "impact_peak"):
             cells.append(f"{m[k]:14.4f}" if k in m else f"{'':>14s}")
-        cells.append(f"{red['rms_reduction_pct']:13.1f}%" if "rms_reduction_pct" in red else f"{'':>14s}")
+        cells.append(pct_text(red["rms_reduction_pct"], 13) if "rms_reduction_pct" in red else f"{'':>14s}")
         cells.append(f"{rec['status']:>14s}")
         lines.append("  ".join(cells))
     if len(result.records) > limit:

@@ -16,8 +16,11 @@ TOML layout (every key optional, missing keys take the defaults)::
 
 A single ``[fault]`` table (today's layout) is one fault, a step unless it
 names another ``kind``; a file has either ``[fault]`` or ``[[faults]]``, and
-neither means the default step.  A fault's relative ``file`` is read from the
-TOML file's folder.
+neither means the default step.
+
+One path rule for every TOML (configs, benchmark scenario files, sweep grids):
+a relative ``file`` is read from the folder of the TOML file that names it,
+never from the current folder (:func:`resolve_file_value`, :func:`resolve_files`).
 
 Override keys (sweeps, :func:`with_overrides`): ``"hoist.m"``,
 ``"scenario.speed"``, ``"faults.0.height"`` (fault by index) and
@@ -32,7 +35,7 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-from hoist_mj.errors import InputFileError, ParameterError
+from hoist_mj.errors import InputFileError, ParameterError, UserError
 from hoist_mj.model.damper_dynamics import DamperDynamicsParams
 from hoist_mj.model.faults import KINDS, fault_from_table, fault_to_table, field_type
 from hoist_mj.model.params import Config, HoistParams, Scenario, check_config
@@ -91,6 +94,29 @@ def _fault_tables(data: dict) -> list[tuple[str, dict]]:
     return [("[fault]", table)]
 
 
+def resolve_file_value(value: Any, base_dir: str | Path | None) -> Any:
+    """A ``file`` value as the path it means: relative to ``base_dir`` (the naming TOML's folder), absolute.
+
+    Anything but a non-empty string is returned as given (the fault's own check refuses it).
+    """
+    if not isinstance(value, str) or not value.strip() or base_dir is None:
+        return value
+    path = Path(value).expanduser()
+    return str((path if path.is_absolute() else Path(base_dir) / path).resolve())
+
+
+def resolve_files(data: dict, base_dir: str | Path | None) -> dict:
+    """A copy of ``data`` (config sections, TOML layout) with each fault table's ``file`` resolved
+    against ``base_dir`` (:func:`resolve_file_value`)."""
+    out = dict(data)
+    if isinstance(out.get("fault"), dict) and "file" in out["fault"]:
+        out["fault"] = {**out["fault"], "file": resolve_file_value(out["fault"]["file"], base_dir)}
+    if isinstance(out.get("faults"), list):
+        out["faults"] = [{**t, "file": resolve_file_value(t["file"], base_dir)} if isinstance(t, dict) and "file" in t
+                         else t for t in out["faults"]]
+    return out
+
+
 def config_from_dict(data: dict, base_dir: str | Path | None = None) -> Config:
     """Build a :class:`Config` from a nested dict shaped like the TOML file.
 
@@ -126,8 +152,8 @@ def load_config(path: str | Path | None = None) -> Config:
     data = read_toml(path, "config")
     try:
         return config_from_dict(data, base_dir=Path(path).resolve().parent)
-    except ParameterError as exc:
-        raise ParameterError(f"{path}: {exc}") from None
+    except UserError as exc:  # a bad value, or a file it names (a profile): say which TOML named it
+        raise type(exc)(f"{path}: {exc}") from None
 
 
 def read_toml(path: str | Path, what: str = "TOML") -> dict:
@@ -276,12 +302,18 @@ def with_overrides(cfg: Config, overrides: dict[str, Any]) -> Config:
         section, index, name = parse_override_key(key)
         if section == "faults":
             if index >= len(data["faults"]):
-                raise ParameterError(f"override key {key!r} is invalid: the config has {len(data['faults'])} "
-                                     f"fault(s), allowed indices 0-{len(data['faults']) - 1}")
+                raise ParameterError(f"override key {key!r} is invalid: {fault_indices(len(data['faults']))}")
             data["faults"][index][name] = value
         else:
             data[section][name] = value
     return config_from_dict(data)
+
+
+def fault_indices(n: int) -> str:
+    """What fault indices a config of ``n`` faults allows, for messages."""
+    if n == 0:
+        return "the config has no fault (allowed: add one, [fault] or [[faults]], to vary it)"
+    return f"the config has {n} fault(s), allowed {'index 0' if n == 1 else f'indices 0-{n - 1}'}"
 
 
 def config_to_dict(cfg: Config) -> dict:

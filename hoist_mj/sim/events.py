@@ -14,6 +14,9 @@ from hoist_mj.sim.contact import SHOES, ContactLoss, contact_losses, split_losse
 #: Lateral energy above this multiple of the energy a fault can inject counts
 #: as a runaway (a stable run stays below 1).
 RUNAWAY_ENERGY_FACTOR = 10.0
+#: What the runaway line is a multiple of: the faults' energy, or (when they inject less, e.g. no fault or a
+#: 0-height step) the energy that lifts one roller off its guide (:func:`lift_off_energy`).
+REFERENCE_FAULT, REFERENCE_LIFT_OFF = "fault", "lift-off"
 
 
 @dataclass(frozen=True)
@@ -26,11 +29,13 @@ class Events:
     contact_losses              -      rollers off their guide for longer than ``RIM_BOUNCE_MAX_S``
     brief_losses                -      losses up to ``RIM_BOUNCE_MAX_S`` (on the prototype: rim bounces)
     end_stop_hits               -      shoes (1-4) whose buffer reached its free stroke ``shoe_travel``
-    energy_runaway              -      lateral energy above ``RUNAWAY_ENERGY_FACTOR`` x the fault's
+    energy_runaway              -      lateral energy above ``RUNAWAY_ENERGY_FACTOR`` x the reference
     min_roller_force_n          N      lowest guide-on-roller normal force
     min_tyre_force_n            N      lowest tyre force on a shoe
     max_lateral_energy_j        J      largest lateral mechanical energy about rest
-    fault_energy_scale_j        J      energy the fault can plausibly inject (:func:`fault_energy_scale`)
+    fault_energy_scale_j        J      the reference: the energy the faults can plausibly inject
+                                       (:func:`fault_energy_scale`), at least :func:`lift_off_energy`
+    energy_reference            -      which of the two it is: ``"fault"`` or ``"lift-off"``
     end_stop_times_s            s      first time each shoe of ``end_stop_hits`` reached its stop
     energy_runaway_time_s       s      first time the energy crossed the runaway line (``None``: never)
     max_lateral_energy_time_s   s      time of ``max_lateral_energy_j``
@@ -52,6 +57,7 @@ class Events:
     end_stop_times_s: tuple[float, ...] = ()
     energy_runaway_time_s: float | None = None
     max_lateral_energy_time_s: float | None = None
+    energy_reference: str = REFERENCE_FAULT
 
     @property
     def contact_lost(self) -> bool:
@@ -72,6 +78,7 @@ class Events:
             "max_lateral_energy_j": self.max_lateral_energy_j,
             "max_lateral_energy_time_s": self.max_lateral_energy_time_s,
             "fault_energy_scale_j": self.fault_energy_scale_j,
+            "energy_reference": self.energy_reference,
         }
 
     @classmethod
@@ -96,7 +103,8 @@ class Events:
                    max_lateral_energy_j=num("max_lateral_energy_j"), fault_energy_scale_j=num("fault_energy_scale_j"),
                    end_stop_times_s=tuple(float(t) for t in d.get("end_stop_times_s", ())),
                    energy_runaway_time_s=opt("energy_runaway_time_s"),
-                   max_lateral_energy_time_s=opt("max_lateral_energy_time_s"))
+                   max_lateral_energy_time_s=opt("max_lateral_energy_time_s"),
+                   energy_reference=str(d.get("energy_reference", REFERENCE_FAULT)))
 
     def warnings(self) -> list[str]:
         """One line per event a user must hear about: each names the event, the shoe and the time.
@@ -131,8 +139,10 @@ class Events:
             when = f" at t = {self.energy_runaway_time_s:.3f} s" if self.energy_runaway_time_s is not None else ""
             peak = (f", peak {self.max_lateral_energy_j:.4g} J at t = {self.max_lateral_energy_time_s:.3f} s"
                     if self.max_lateral_energy_time_s is not None else f", peak {self.max_lateral_energy_j:.4g} J")
+            what = ("the fault can inject" if self.energy_reference == REFERENCE_FAULT else
+                    "that lifts a roller off its guide (the faults inject less)")
             out.append(f"{EVENT_RUNAWAY}: lateral energy passed {RUNAWAY_ENERGY_FACTOR:g} x the "
-                       f"{self.fault_energy_scale_j:.4g} J the fault can inject{when}{peak} (all shoes)")
+                       f"{self.fault_energy_scale_j:.4g} J {what}{when}{peak} (all shoes)")
         return out
 
 
@@ -203,7 +213,32 @@ def fault_energy_scale(config: Config) -> float:
             e = float(np.max(np.abs(y - prof.envelope(np.array([z0]))[0][0])))
             s = float(np.max(np.abs(slope)))
             total += 2.0 * fault.encounters * (0.5 * h.k_r * e ** 2 + 0.5 * h.m_r * (v * s) ** 2)
-    return total + 1e-9
+    return total
+
+
+def lift_off_energy(config: Config) -> float:
+    """Energy (J) that unloads one roller: its tyre's preload compression ``preload / k_r`` released,
+    ``preload^2 / (2 k_r)``.
+
+    A scale of the plant itself, there without any fault: a run holding ten
+    times as much lateral energy throws its rollers off the guides, whatever
+    (a controller, an actuator) put the energy in.  On the default plant 23 J,
+    the energy a 0.7 mm step injects.
+    """
+    h = config.hoist
+    return h.preload ** 2 / (2.0 * h.k_r)
+
+
+def runaway_reference(config: Config) -> tuple[float, str]:
+    """The energy (J) the runaway line is a multiple of, and which it is (``"fault"`` or ``"lift-off"``).
+
+    The faults' energy (:func:`fault_energy_scale`), but never below one
+    roller's lift-off energy (:func:`lift_off_energy`): without a fault, or
+    with a 0-height one, the faults' energy is 0 and any motion at all would
+    read as a runaway.
+    """
+    fault, floor = fault_energy_scale(config), lift_off_energy(config)
+    return (fault, REFERENCE_FAULT) if fault >= floor else (floor, REFERENCE_LIFT_OFF)
 
 
 def detect_events(sig: dict, config: Config) -> Events:
@@ -211,7 +246,8 @@ def detect_events(sig: dict, config: Config) -> Events:
 
     Energy runaway: the lateral energy (:func:`lateral_energy`, positions and
     velocities only) exceeds ``RUNAWAY_ENERGY_FACTOR`` times the energy the
-    fault can inject (:func:`fault_energy_scale`).  A stable run stays below
+    fault can inject (:func:`fault_energy_scale`), or the energy that lifts a
+    roller off when the faults inject less (:func:`runaway_reference`).  A stable run stays below
     1 x; only energy the plant or a controller adds can reach 10 x.  Neither
     side depends on the physics step, so neither does the flag.
     """
@@ -221,7 +257,7 @@ def detect_events(sig: dict, config: Config) -> Events:
     stop = np.abs(sig["deflection"]) >= hoist.shoe_travel * (1 - 1e-6)
     hit = stop.any(axis=0)
     energy = lateral_energy(sig, config)
-    e_ref = fault_energy_scale(config)
+    e_ref, reference = runaway_reference(config)
     line = RUNAWAY_ENERGY_FACTOR * e_ref
     k_max = int(np.argmax(energy)) if len(energy) else None
     e_max = float(energy[k_max]) if k_max is not None else 0.0
@@ -235,5 +271,5 @@ def detect_events(sig: dict, config: Config) -> Events:
         max_lateral_energy_j=e_max, fault_energy_scale_j=e_ref,
         end_stop_times_s=tuple(float(t[np.argmax(stop[:, j])]) for j in np.flatnonzero(hit)),
         energy_runaway_time_s=float(t[above[0]]) if above.size else None,
-        max_lateral_energy_time_s=float(t[k_max]) if k_max is not None else None,
+        max_lateral_energy_time_s=float(t[k_max]) if k_max is not None else None, energy_reference=reference,
     )

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from hoist_mj.errors import InputFileError, ParameterError
-from hoist_mj.io_safe import atomic_path, write_json
+from hoist_mj.io_safe import atomic_path, dumps, write_json
 
 
 @dataclass
@@ -54,7 +54,7 @@ class SimResult:
         path = Path(path)
         base = path.with_suffix("") if path.suffix in (".npz", ".json") else path
         arrays = {f"signal:{k}": v for k, v in self.signals.items()}
-        arrays["units"] = np.array(json.dumps(self.units))
+        arrays["units"] = np.array(dumps(self.units))
         with atomic_path(base.with_suffix(".npz")) as tmp:
             np.savez_compressed(tmp, **arrays)
         write_json(base.with_suffix(".json"), self.meta)
@@ -90,18 +90,3 @@ class SimResult:
         with atomic_path(path) as tmp:  # never a truncated CSV under the final name
             np.savetxt(tmp, np.column_stack(cols), delimiter=",", header=",".join(header), comments="", fmt="%.10g")
         return path
-
-
-def json_default(obj: Any) -> Any:
-    """``json.dumps(..., default=json_default)``: numpy arrays and scalars, paths.
-
-    This keeps NaN as the bare token ``NaN``; for strict JSON use
-    :func:`hoist_mj.io_safe.dumps`.
-    """
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, Path):
-        return str(obj)
-    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")

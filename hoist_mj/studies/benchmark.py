@@ -25,7 +25,6 @@ from the store instead of simulating them again.
 from __future__ import annotations
 
 import copy
-import hashlib
 import json
 import math
 from collections.abc import Callable
@@ -35,8 +34,8 @@ from typing import Any
 
 import numpy as np
 
-from hoist_mj.errors import ParameterError
-from hoist_mj.model.config_io import config_from_dict, config_to_dict, read_toml
+from hoist_mj.errors import ParameterError, UserError
+from hoist_mj.model.config_io import config_from_dict, config_to_dict, read_toml, resolve_files
 
 #: Weights of the objective: RMS and peak acceleration, each normalised by no control.
 W_RMS = 0.5
@@ -48,6 +47,8 @@ OBJECTIVE = (f"mean over scenarios of {W_RMS:g} * rms / rms_none + {W_MAX:g} * p
 BASELINE = "none"
 #: Roles of a scenario in a scenario file.
 ROLES = ("train", "heldout")
+#: The leaderboards: the hardware every law is tuned and scored on (:func:`hardware`).
+LEADERBOARDS = ("ideal", "realistic")
 
 
 @dataclass(frozen=True)
@@ -69,18 +70,30 @@ def _merge(base: dict, over: dict) -> dict:
     return out
 
 
+#: The config sections a leaderboard sets for every scenario (its hardware): never the scenario's own.
+HARDWARE = ("damper", "sensors")
+
+
 def load_scenarios(path: str | Path | None, base: dict | None = None) -> ScenarioSet:
     """Read a scenario file (``None``: the default set shipped in ``examples/benchmark.toml``).
 
     The file holds one table per scenario under ``[train.NAME]`` or
     ``[heldout.NAME]``; each holds config sections as inline tables, e.g.
-    ``hoist = { m = 13000.0 }`` or ``faults = [ { kind = "bend", ... } ]``,
-    applied over ``base`` (a config dict; default: the built-in defaults).
-    Every scenario is validated here, so a bad one is refused before any run.
+    ``hoist = { m = 13000.0 }``, ``faults = [ { kind = "bend", ... } ]`` or the
+    single-fault form ``fault = { height = 0.01 }`` (either replaces the base's
+    faults), applied over ``base`` (a config dict; default: the built-in
+    defaults).  A relative ``file`` is read from the scenario file's folder.
+    Every scenario is checked here, so a bad one is refused, named, before any
+    run: its values, that its run lasts past the window after the last fault,
+    and that its faults excite the plant (a zero baseline scores nothing).
     """
+    from hoist_mj.sim.events import fault_energy_scale
+    from hoist_mj.studies.metrics import check_window
+
     if path is None:
         path = Path(__file__).resolve().parents[2] / "examples" / "benchmark.toml"
     data = read_toml(path, "scenario")
+    folder = Path(path).resolve().parent
     unknown = sorted(set(data) - set(ROLES))
     if unknown:
         raise ParameterError(f"{path}: unknown table(s) {', '.join(repr(k) for k in unknown)}: allowed "
@@ -93,19 +106,85 @@ def load_scenarios(path: str | Path | None, base: dict | None = None) -> Scenari
             raise ParameterError(f"{path}: [{role}] needs at least one scenario table, e.g. [{role}.default]")
         sets[role] = {}
         for name, scen in table.items():
+            where = f"{path}: scenario [{role}.{name}]"
             if not isinstance(scen, dict):
-                raise ParameterError(f"{path}: [{role}.{name}] must be a table of config sections")
-            merged = _merge(base, scen)
+                raise ParameterError(f"{where} must be a table of config sections")
+            scen = resolve_files(scen, folder)
+            merged = _merge({k: v for k, v in base.items() if not ({"fault", "faults"} & set(scen) and
+                                                                  k in ("fault", "faults"))}, scen)
             try:
-                config_from_dict(merged)
-            except (ValueError, TypeError) as exc:
-                raise ParameterError(f"{path}: scenario [{role}.{name}]: {exc}") from None
-            sets[role][name] = merged
+                cfg = config_from_dict(merged)
+                check_window(cfg)
+            except (UserError, ValueError, TypeError) as exc:
+                raise type(exc)(f"{where}: {exc}") if isinstance(exc, UserError) else ParameterError(
+                    f"{where}: {exc}") from None
+            if fault_energy_scale(cfg) <= 0.0:
+                raise ParameterError(f"{where}: its faults inject no energy (no fault, or faults of zero size): "
+                                     "the uncontrolled run is at rest and a score against it is undefined; "
+                                     "allowed a scenario with a fault of non-zero size")
+            sets[role][name] = config_to_dict(cfg)  # whole and normalised: files resolved, faults as a list
     overlap = sorted(set(sets["train"]) & set(sets["heldout"]))
     if overlap:
         raise ParameterError(f"{path}: scenario name(s) {', '.join(overlap)} both in [train] and [heldout]: "
                              "a held-out scenario must be one the tuning never saw")
     return ScenarioSet(sets["train"], sets["heldout"], str(path))
+
+
+def hardware(label: str) -> dict:
+    """The ``[damper]`` and ``[sensors]`` sections, every field, of leaderboard ``label``.
+
+    ``"ideal"``: the paper's assumptions, the defaults (the damper follows its
+    command within the tick; the controller reads the true states).
+    ``"realistic"``: the damper's effective current lags its command by 20 ms
+    (Dyke et al. 1996, eta = 50 1/s) and MEMS accelerometers with estimated
+    velocities (:meth:`hoist_mj.model.sensors.SensorParams.realistic`).
+    Complete sections, so a scenario's or ``--config``'s own are replaced, never mixed in.
+    """
+    import dataclasses
+
+    from hoist_mj.model.damper_dynamics import DamperDynamicsParams
+    from hoist_mj.model.sensors import SensorParams
+
+    if label not in LEADERBOARDS:
+        raise ParameterError(f"leaderboard {label!r} is invalid: allowed one of {', '.join(LEADERBOARDS)}")
+    lag, sens = ((DamperDynamicsParams(), SensorParams()) if label == "ideal" else
+                 (DamperDynamicsParams.realistic(), SensorParams.realistic()))
+    return {section: {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj)}
+            for section, obj in zip(HARDWARE, (lag, sens), strict=True)}
+
+
+def describe_hardware(realism: dict) -> str:
+    """One line naming every hardware value a leaderboard ran under, with units."""
+    import dataclasses
+
+    from hoist_mj.model.config_io import SECTIONS
+
+    parts = []
+    for section, values in realism.items():
+        units = {f.name: f.metadata.get("unit", "-") for f in dataclasses.fields(SECTIONS[section])}
+        items = ", ".join(f"{k} = {v:g}{'' if units.get(k, '-') == '-' else ' ' + units[k]}"
+                          if isinstance(v, float) else f"{k} = {v}" for k, v in values.items())
+        parts.append(f"[{section}] {items}")
+    return "; ".join(parts)
+
+
+def hardware_given(path: str | Path | None, base_config) -> list[str]:
+    """Where the user set ``[damper]`` or ``[sensors]`` (``--config``, a scenario): each leaderboard
+    replaces them with its own hardware, and the command says so."""
+    from hoist_mj.model.damper_dynamics import DamperDynamicsParams
+    from hoist_mj.model.sensors import SensorParams
+
+    out = []
+    sc = base_config.scenario
+    if sc.damper != DamperDynamicsParams() or sc.sensors != SensorParams():
+        out.append("--config")
+    if path is not None:
+        data = read_toml(path, "scenario")
+        for role in ROLES:
+            for name, scen in (data.get(role) or {}).items():
+                if isinstance(scen, dict) and set(HARDWARE) & set(scen):
+                    out.append(f"[{role}.{name}]")
+    return out
 
 
 # ------------------------------------------------------------ one evaluation
@@ -121,11 +200,12 @@ class Evaluation:
 
     @property
     def key(self) -> str:
-        from hoist_mj.studies.sweep import code_version
+        """The cache key: every input, the code and the content of every file the run reads
+        (:mod:`hoist_mj.studies.cache_key`, the sweep's rule)."""
+        from hoist_mj.studies.cache_key import code_version, content_key, file_digests, files_read
 
-        blob = json.dumps([self.controller, self.params, self.config, self.plant, code_version()],
-                          sort_keys=True, default=str)
-        return hashlib.sha256(blob.encode()).hexdigest()[:16]
+        inputs = [self.controller, [list(p) for p in self.params], self.config, self.plant, code_version()]
+        return content_key(inputs, file_digests(files_read(self.config)))
 
 
 def evaluate(ev: Evaluation) -> dict:
@@ -155,9 +235,23 @@ def _event_warnings(events: dict) -> list[str]:
     return out
 
 
-def score(metrics: dict, baseline: dict) -> float:
-    """The objective of one run against the uncontrolled run on the same scenario (1 = no control)."""
+def score(metrics: dict, baseline: dict) -> float | None:
+    """The objective of one run against the uncontrolled run on the same scenario (1 = no control).
+
+    ``None`` (undefined) when the uncontrolled run is at rest (:data:`hoist_mj.studies.metrics.ZERO_BASELINE`):
+    :func:`load_scenarios` refuses such scenarios, so this is the guard of last resort.
+    """
+    from hoist_mj.studies.metrics import ZERO_BASELINE
+
+    if min(abs(baseline["rms"]), abs(baseline["peak"])) < ZERO_BASELINE:
+        return None
     return W_RMS * metrics["rms"] / baseline["rms"] + W_MAX * metrics["peak"] / baseline["peak"]
+
+
+def _mean(values) -> float | None:
+    """Mean of the defined values (``None``: none is)."""
+    defined = [v for v in values if v is not None]
+    return float(np.mean(defined)) if defined else None
 
 
 # ------------------------------------------------------------ the store
@@ -165,10 +259,12 @@ class Store:
     """Finished evaluations by key, one JSON file each under ``out/cases`` (written atomically)."""
 
     def __init__(self, out: Path):
+        from hoist_mj.io_safe import remove_stale_temporaries
+
         self.dir = Path(out) / "cases"
         self.dir.mkdir(parents=True, exist_ok=True)
-        for stale in self.dir.glob("*.tmp*"):
-            stale.unlink(missing_ok=True)
+        for p in self.dir.glob("*.json"):  # temporaries of writers that died (live ones' are kept)
+            remove_stale_temporaries(p)
 
     def get(self, key: str) -> dict | None:
         path = self.dir / f"{key}.json"
@@ -237,7 +333,8 @@ def train_score(runner: Runner, name: str, params: dict, scenarios: dict[str, di
                 plant: str) -> float:
     evs = [Evaluation(name, _params_tuple(params), s, cfg, plant) for s, cfg in scenarios.items()]
     res = runner.run(evs)
-    return float(np.mean([score(r, baselines[s]) for r, s in zip(res, scenarios)]))
+    value = _mean([score(r, baselines[s]) for r, s in zip(res, scenarios)])
+    return float("inf") if value is None else value
 
 
 def tune(runner: Runner, name: str, space: dict, budget: int, scenarios: dict[str, dict],
@@ -281,21 +378,23 @@ def run_benchmark(names: list[str], scenarios: ScenarioSet, budget: int, out: Pa
                   progress: Callable[[int], None] | None = None, label: str = "ideal") -> dict:
     """Tune and score every controller in ``names``; write and return the leaderboard dict.
 
-    ``realism``: config sections (e.g. ``{"damper": {...}, "sensors": {...}}``)
-    applied over every scenario, for the realistic leaderboard.
+    ``realism``: the ``[damper]`` and ``[sensors]`` sections that replace every
+    scenario's (default: :func:`hardware` of ``label``); the board records them.
     """
     import controllers
+    from hoist_mj.studies.metrics import reduction_pct
 
     out = Path(out)
     store = Store(out)
     runner = Runner(store, map_fn, progress=progress)
-    train = {k: _merge(v, realism or {}) for k, v in scenarios.train.items()}
-    held = {k: _merge(v, realism or {}) for k, v in scenarios.heldout.items()}
+    realism = hardware(label) if realism is None else realism
+    train = {k: {**v, **copy.deepcopy(realism)} for k, v in scenarios.train.items()}  # sections replaced whole
+    held = {k: {**v, **copy.deepcopy(realism)} for k, v in scenarios.heldout.items()}
     base_train, base_held = _baselines(runner, train, plant), _baselines(runner, held, plant)
     board: dict[str, Any] = {"objective": OBJECTIVE, "budget": budget, "plant": plant, "leaderboard": label,
                              "scenarios": {"train": sorted(train), "heldout": sorted(held),
                                            "source": scenarios.source},
-                             "realism": realism or {}, "controllers": {}}
+                             "realism": realism, "hardware": describe_hardware(realism), "controllers": {}}
     for i, name in enumerate(names):
         space = controllers.tuning_space(name, config_from_dict(next(iter(train.values()))))
         t = tune(runner, name, space, budget, train, base_train, plant, seed + i)
@@ -305,12 +404,12 @@ def run_benchmark(names: list[str], scenarios: ScenarioSet, budget: int, out: Pa
         for s, r in zip(held, res):
             heldout[s] = {"score": score(r, base_held[s]), "rms": r["rms"], "max": r["max"], "peak": r["peak"],
                           "damper_energy": r["damper_energy"], "chatter": r["chatter"], "warnings": r["warnings"],
-                          "rms_reduction_pct": 100.0 * (1 - r["rms"] / base_held[s]["rms"]),
-                          "peak_reduction_pct": 100.0 * (1 - r["peak"] / base_held[s]["peak"]), "plant": plant}
+                          "rms_reduction_pct": reduction_pct(r["rms"], base_held[s]["rms"]),
+                          "peak_reduction_pct": reduction_pct(r["peak"], base_held[s]["peak"]), "plant": plant}
         board["controllers"][name] = {
             "tuned_params": t.tuned_params, "default_params": t.default_params, "trials": t.trials,
             "train_score": t.train_score, "heldout": heldout,
-            "heldout_mean": float(np.mean([h["score"] for h in heldout.values()])),
+            "heldout_mean": _mean([h["score"] for h in heldout.values()]),
         }
     board["evaluations"] = {"run": runner.evaluated, "reused": runner.reused}
     return board

@@ -17,7 +17,7 @@ from hoist_mj.model.params import Config
 from hoist_mj.sim import loop, plants
 from hoist_mj.sim.events import event_names, run_warnings
 from hoist_mj.sim.signals import SimResult
-from hoist_mj.studies.metrics import PAPER_TABLE5, UNITS, reductions, summarize
+from hoist_mj.studies.metrics import PAPER_TABLE5, UNITS, pct_text, reductions, summarize, undefined_reductions_warning
 from hoist_mj.views import plots
 
 
@@ -48,9 +48,11 @@ def compare(config: Config, out_dir: Path | None = None, controllers=NAMES, plan
     base = table["none"]
     for name in names:
         table[name].update(reductions(table[name], base))
+    undefined = undefined_reductions_warning(base)
     summary = {"controllers": table, "units": UNITS, "paper": PAPER_TABLE5, "plant": plant_kind,
                "config": config_to_dict(config),
-               "warnings": [f"{name}: {w}" for name in names for w in table[name]["warnings"]]}
+               "warnings": [f"{name}: {w}" for name in names for w in table[name]["warnings"]]
+               + ([undefined] if undefined else [])}
     if "none" in table:
         summary["residuals"] = residuals(summary)
     if out is not None:
@@ -82,8 +84,8 @@ def format_table(summary: dict) -> str:
         events = event_names(m.get("warnings", []))
         marked |= bool(events)
         label = f"{name} !" if events else name
-        rows.append(f"{label:15s} {m['rms']:8.4f} {m['rms_reduction_pct']:7.1f}% {m['mean']:8.4f} "
-                    f"{m['mean_reduction_pct']:7.1f}% {m['max']:8.4f} {m['max_reduction_pct']:7.1f}%"
+        rows.append(f"{label:15s} {m['rms']:8.4f} {pct_text(m['rms_reduction_pct'])} {m['mean']:8.4f} "
+                    f"{pct_text(m['mean_reduction_pct'])} {m['max']:8.4f} {pct_text(m['max_reduction_pct'])}"
                     f" {m.get('damper_energy', 0.0):9.1f} {m.get('chatter', 0.0):11.2f}  {', '.join(events) or '-'}")
     if marked:
         rows.append("! the run warns: its numbers describe a plant that lost contact, hit an end stop or ran away "
@@ -101,10 +103,14 @@ def format_table(summary: dict) -> str:
         for name, r in res.items():
             rows.append(f"{name:15s} RMS {r['rms_pct']:+6.1f}%  max {r['max_pct']:+6.1f}%  mean {r['mean_diff']:+.4f}"
                         f"{'' if r['mean_sign_ok'] else ' (sign differs)'}"
-                        + (f"  RMS red. {r['rms_reduction_points']:+5.1f} pt"
-                           f"  max red. {r['max_reduction_points']:+5.1f} pt"
+                        + (f"  RMS red. {_points(r['rms_reduction_points'])}"
+                           f"  max red. {_points(r['max_reduction_points'])}"
                            if name != "none" else ""))
     return "\n".join(rows)
+
+
+def _points(value: float | None) -> str:
+    return "  n/a" if value is None else f"{value:+5.1f} pt"
 
 
 def residuals(summary: dict) -> dict:
@@ -119,6 +125,7 @@ def residuals(summary: dict) -> dict:
              "mean_diff": m["mean"] - p["mean"], "mean_sign_ok": bool(m["mean"] * p["mean"] > 0)}
         if name != "none":
             for k in ("rms", "max"):
-                r[f"{k}_reduction_points"] = m[f"{k}_reduction_pct"] - 100 * (base[k] - p[k]) / base[k]
+                ours = m[f"{k}_reduction_pct"]
+                r[f"{k}_reduction_points"] = None if ours is None else ours - 100 * (base[k] - p[k]) / base[k]
         out[name] = r
     return out

@@ -25,9 +25,25 @@ def window_start(config: Config) -> float:
     return passage_time(config.hoist, config.scenario) + config.scenario.window_delay
 
 
+def _never_passes(config: Config) -> ParameterError:
+    """The error for a hoisting cycle that stops before every roller has left the faults."""
+    from hoist_mj.model.motion import HoistCycle
+
+    sc = config.scenario
+    stop = HoistCycle(sc).height_at(sc.duration + 1e9)
+    top = max(f.span()[1] for f in config.faults)
+    return ParameterError(
+        f"scenario.travel = {sc.travel!r} m is invalid: the hoisting cycle stops with the centre of mass at "
+        f"{stop:g} m, before the last roller has passed the faults (the last ends at {top:g} m up the shaft), "
+        "so the window after the passage never opens; allowed a travel that carries every roller past the "
+        "faults (or faults below the stop)")
+
+
 def window_mask(t: np.ndarray, config: Config) -> np.ndarray:
     """Samples at or after the window start (:func:`window_start`)."""
     t0 = window_start(config)
+    if not np.isfinite(t0):
+        raise _never_passes(config)
     mask = t >= t0 - 1e-12
     if not mask.any():
         raise ParameterError(
@@ -64,6 +80,8 @@ def impact(t: np.ndarray, acc: np.ndarray, config: Config, span: float = IMPACT_
     """
     t = np.asarray(t)
     t0 = first_contact_time(config.hoist, config.scenario)
+    if not np.isfinite(t0):
+        raise _never_passes(config)
     idx = np.nonzero((t >= t0) & (t <= t0 + span))[0]
     if not len(idx):
         raise ParameterError(f"scenario.duration = {config.scenario.duration} s ends before the first contact "
@@ -144,13 +162,40 @@ UNITS = {
 }
 
 
+#: A baseline acceleration (m/s^2) below this is zero: there is nothing to reduce.  Four orders of
+#: magnitude below a MEMS accelerometer's noise (``sensors.REALISTIC_ACC_NOISE``, 0.022 m/s^2), and far
+#: above what a run without fault energy gives (1e-20 to 1e-9 m/s^2 measured on both plants: rounding).
+ZERO_BASELINE = 1e-6
+
+
+def reduction_pct(value: float, baseline: float) -> float | None:
+    """``100 (|baseline| - |value|) / |baseline|``, or ``None`` (undefined) when the baseline is zero
+    (:data:`ZERO_BASELINE`): a ratio of rounding noise is no reduction."""
+    b = abs(baseline)
+    return float(100.0 * (b - abs(value)) / b) if b >= ZERO_BASELINE else None
+
+
 def reductions(metrics: dict, baseline: dict) -> dict:
-    """Reductions (%) against the baseline (``none``), as Table 5: mean compares magnitudes."""
-    out = {}
-    for key in ("rms", "mean", "max"):
-        b = abs(baseline[key])
-        out[f"{key}_reduction_pct"] = float(100.0 * (b - abs(metrics[key])) / b) if b > 0 else float("nan")
-    return out
+    """Reductions (%) against the baseline (``none``), as Table 5: mean compares magnitudes.
+
+    Each is ``None`` where the baseline is zero (:func:`reduction_pct`).
+    """
+    return {f"{key}_reduction_pct": reduction_pct(metrics[key], baseline[key]) for key in ("rms", "mean", "max")}
+
+
+def undefined_reductions_warning(baseline: dict, what: str = "the 'none' run") -> str | None:
+    """The warning line when ``baseline`` makes some reduction undefined, else ``None``."""
+    zero = [k for k in ("rms", "mean", "max") if abs(baseline[k]) < ZERO_BASELINE]
+    if not zero:
+        return None
+    values = ", ".join(f"{k} {baseline[k]:.3g} m/s^2" for k in zero)
+    return (f"reductions undefined: {what} has {values}, below {ZERO_BASELINE:g} m/s^2 (no fault energy: no fault, "
+            "or faults of zero size): the reductions against it are n/a (null in JSON)")
+
+
+def pct_text(value: float | None, width: int = 7, digits: int = 1) -> str:
+    """A reduction for a table: ``-12.3%``, or ``n/a`` when undefined."""
+    return f"{'n/a':>{width}s} " if value is None else f"{value:{width}.{digits}f}%"
 
 
 #: The paper's Table 5 (m/s^2).

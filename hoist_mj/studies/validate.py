@@ -13,6 +13,11 @@ lateral displacement and acceleration at the centre of mass are compared by
 
 Targets: displacement NRMSE <= 2 %, acceleration NRMSE <= 5 %,
 frequencies within 1 %, first-impact peaks within 10 %.
+
+Without fault energy (no fault, or faults of zero size) the analytic response
+is zero (below ``ZERO``): the relative errors are undefined (``None``, "n/a")
+and said so in a warning; the check is then that the prototype stays at rest
+too (its peak below the same floor).
 """
 
 from __future__ import annotations
@@ -28,6 +33,7 @@ from hoist_mj.model.params import Config
 from hoist_mj.sim import analytic as analytic_model
 from hoist_mj.sim import prototype
 from hoist_mj.sim.events import run_warnings
+from hoist_mj.studies.metrics import ZERO_BASELINE, check_window
 from hoist_mj.views.plots import save_figure
 
 TARGETS = {
@@ -36,12 +42,15 @@ TARGETS = {
 }
 SIGNALS = {"displacement": ("x_c", "m"), "acceleration": ("acc", "m/s^2")}
 ZERO_PAD = 64
+#: A response below this is zero (rounding, no excitation): per signal, in its unit.  The acceleration's is
+#: the reductions' (``metrics.ZERO_BASELINE``); a nanometre is far below any guide survey's resolution (0.1 mm).
+ZERO = {"displacement": 1e-9, "acceleration": ZERO_BASELINE}
 
 
-def nrmse(test: np.ndarray, ref: np.ndarray) -> float:
-    """RMS of ``test - ref`` over RMS of ``ref`` (dimensionless)."""
+def nrmse(test: np.ndarray, ref: np.ndarray, zero: float = 0.0) -> float | None:
+    """RMS of ``test - ref`` over RMS of ``ref`` (dimensionless); ``None`` when that RMS is below ``zero``."""
     ref_rms = np.sqrt(np.mean(ref ** 2))
-    return float(np.sqrt(np.mean((test - ref) ** 2)) / ref_rms) if ref_rms > 0 else float("inf")
+    return float(np.sqrt(np.mean((test - ref) ** 2)) / ref_rms) if ref_rms > zero else None
 
 
 def dominant_frequency(x: np.ndarray, dt: float, f_min: float = 0.1) -> float:
@@ -67,23 +76,32 @@ def dominant_frequency(x: np.ndarray, dt: float, f_min: float = 0.1) -> float:
 
 
 def compare_signal(t: np.ndarray, ref: np.ndarray, test: np.ndarray, t_first: float, t_second: float,
-                   t_free: float) -> dict:
-    """Metrics of one signal (see the module docstring); frequencies from ``t_free`` on."""
+                   t_free: float, zero: float = 0.0) -> dict:
+    """Metrics of one signal (see the module docstring); frequencies from ``t_free`` on.
+
+    ``zero``: the analytic signal below it is no response; every relative
+    error is then ``None`` and ``at_rest`` says whether the prototype's is below it too.
+    """
     dt = t[1] - t[0]
     window = (t >= t_first) & (t < t_second)
+    if not window.any():
+        window = np.ones(len(t), bool)  # no fault met: the whole run
     peak_ref = float(np.max(np.abs(ref[window])))
     peak_test = float(np.max(np.abs(test[window])))
     after = t >= t_free
-    f_ref = dominant_frequency(ref[after], dt)
-    f_test = dominant_frequency(test[after], dt)
+    excited = float(np.max(np.abs(ref))) > zero
+    f_ref = dominant_frequency(ref[after], dt) if excited else None
+    f_test = dominant_frequency(test[after], dt) if excited else None
     return {
-        "nrmse": nrmse(test, ref),
-        "peak_error": (peak_test - peak_ref) / peak_ref if peak_ref > 0 else float("inf"),
+        "nrmse": nrmse(test, ref, zero),
+        "peak_error": (peak_test - peak_ref) / peak_ref if peak_ref > zero else None,
         "peak_analytic": peak_ref,
         "peak_prototype": peak_test,
         "freq_analytic_hz": f_ref,
         "freq_prototype_hz": f_test,
-        "freq_error": abs(f_test - f_ref) / f_ref if f_ref > 0 else float("inf"),
+        "freq_error": abs(f_test - f_ref) / f_ref if excited and f_ref > 0 else None,
+        "excited": excited,
+        "at_rest": bool(float(np.max(np.abs(test))) <= zero) if not excited else None,
     }
 
 
@@ -98,18 +116,24 @@ def compare(config: Config, analytic=None, proto=None) -> tuple[dict, object, ob
 
     Returns ``(report, analytic_result, prototype_result)``.
     """
+    check_window(config)  # before the runs: a run that ends before the window opens has nothing to compare
     analytic = analytic_model.simulate(config) if analytic is None else analytic
     proto = prototype.simulate(config) if proto is None else proto
     t = analytic.t
     t_first, t_second = impact_window(config)
     report: dict = {}
     passed = True
+    undefined = []
     for key, (name, unit) in SIGNALS.items():
         m = compare_signal(t, analytic[name], proto[name], t_first, t_second,
-                           passage_time(config.hoist, config.scenario))
+                           passage_time(config.hoist, config.scenario), ZERO[key])
         m["unit"] = unit
-        checks = {k: m[k if k != "peak_error" else "peak_error"] for k in TARGETS[key]}
-        m["pass"] = bool(all(abs(checks[k]) <= lim for k, lim in TARGETS[key].items()))
+        if m["excited"]:
+            m["pass"] = bool(all(m[k] is not None and abs(m[k]) <= lim for k, lim in TARGETS[key].items()))
+        else:
+            m["pass"] = m["at_rest"]
+            undefined.append(f"{key} (prototype peak {m['peak_prototype']:.3g} {unit}, "
+                             f"{'at rest' if m['at_rest'] else 'NOT at rest'})")
         passed &= m["pass"]
         report[key] = m
     ev = proto.meta["events"]
@@ -125,6 +149,11 @@ def compare(config: Config, analytic=None, proto=None) -> tuple[dict, object, ob
     # loss is the bilateral roller spring in tension, where a real roller lifts off).
     report["warnings"] = ([f"prototype: {w}" for w in run_warnings(proto.meta)]
                           + [f"analytic: {w}" for w in run_warnings(analytic.meta)])
+    if undefined:
+        report["warnings"].append(
+            "no fault energy (no fault, or faults of zero size): the analytic response is zero, so NRMSE, peak "
+            "error and frequencies are n/a; checked instead that the prototype stays at rest (below "
+            f"{ZERO['displacement']:g} m, {ZERO['acceleration']:g} m/s^2): " + "; ".join(undefined))
     report["targets"] = TARGETS
     report["pass"] = bool(passed and proto.meta["ok"])
     report["impact_window_s"] = [t_first, t_second]

@@ -23,6 +23,7 @@ what the user set, e.g. ``osmesa``) before importing this module.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import mujoco
@@ -45,12 +46,36 @@ VIEW_SHARE = 0.74
 _COLOURS = {"shoe_{}_arm": (0.95, 0.55, 0.12, 1.0), "roller_{}_visual": (0.78, 0.8, 0.85, 1.0)}
 
 
-def record_frames(config: Config, controller: str, fps: float, t_start: float, t_end: float):
-    """Run the co-simulation and keep qpos at each frame time; returns (frame times, qpos rows, plant, result)."""
+#: A .gif's frames are at most this many per second: its delays are whole hundredths of a second, and
+#: common viewers (browsers) show a delay under 20 ms as 100 ms.
+GIF_MAX_FPS = 50.0
+
+
+def frame_ticks(fps: float, config: Config, t_start: float, t_end: float, gif: bool) -> int:
+    """Control ticks between frames for ``fps`` (the frames land on ticks: the run keeps no state between
+    them), or ``ParameterError`` naming fps, its unit and the bounds for this run and file."""
+    dt = config.scenario.control_period
+    window = t_end - t_start
+    top = min(1.0 / dt, GIF_MAX_FPS) if gif else 1.0 / dt
+    low = 2.0 / window if window > 0 else math.inf
+    if not (math.isfinite(fps) and low <= fps <= top * (1 + 1e-9)):
+        why_top = (f"{GIF_MAX_FPS:g} for a .gif (its delays are whole hundredths of a second; viewers show delays "
+                   "under 20 ms at 100 ms; an .mp4 takes more)" if gif and top == GIF_MAX_FPS else
+                   f"{top:g} (one frame per {dt:g} s control tick: the run keeps no state between ticks)")
+        raise ParameterError(f"fps = {fps} frames/s is invalid: allowed {low:.3g} (two frames in the rendered "
+                             f"{t_start:.2f}-{t_end:.2f} s) to {why_top}")
+    every = max(1, round(1.0 / (fps * dt)))
+    if gif:  # a delay of whole hundredths, at least two: the .gif then plays at the rate it reports
+        every = max(1, round(max(2, round(every * dt / 0.01)) * 0.01 / dt))
+    return every
+
+
+def record_frames(config: Config, controller: str, every: int, t_start: float, t_end: float):
+    """Run the co-simulation and keep qpos every ``every`` control ticks in the window; returns
+    (frame times, qpos rows, plant, result)."""
     from hoist_mj.sim.prototype import Prototype
 
     dt = config.scenario.control_period
-    every = max(1, round(1.0 / (fps * dt)))
     plant = Prototype(config, scene=True)
     times, rows = [], []
 
@@ -109,7 +134,8 @@ def render(config: Config, out: str | Path, controller: str = "fuzzy_skyhook", f
     config : hoist, faults and scenario.
     out : animation file.
     controller : the controller when ``controllers`` is not given.
-    fps : frames per second of simulated time.
+    fps : frames per second of simulated time (:func:`frame_ticks` bounds it; the frames land on
+        control ticks, so the rate written and returned is the nearest one they give).
     exaggeration : lateral factor (default 30 for the container view, 1 when following a shoe).
     width, height : size of the whole frame (px), split between the panels.
     t_start, t_end : window (s); default 0.3 s before the first contact to 1.5 s after the last passage.
@@ -123,10 +149,18 @@ def render(config: Config, out: str | Path, controller: str = "fuzzy_skyhook", f
     from hoist_mj.model.guide import first_contact_time, passage_time
     t0 = first_contact_time(config.hoist, config.scenario) - 0.3 if t_start is None else t_start
     t1 = passage_time(config.hoist, config.scenario) + 1.5 if t_end is None else t_end
+    for name, value in (("t_start", t0), ("t_end", t1)):
+        if not math.isfinite(value):
+            raise ParameterError(f"{name} = {value} s is invalid: allowed a finite time within the run")
     t0, t1 = max(0.0, t0), min(config.scenario.duration, t1)
+    if t1 <= t0:
+        raise ParameterError(f"t_end = {t1} s is invalid: allowed a time after t_start ({t0} s), within the "
+                             f"{config.scenario.duration:g} s run")
+    every = frame_ticks(fps, config, t0, t1, out.suffix.lower() == ".gif")
+    fps = 1.0 / (every * config.scenario.control_period)  # the rate the frames really have
     # An OpenGL context first: a backend that cannot work is reported before the runs.
     open_renderer(mujoco.MjModel.from_xml_string("<mujoco/>"), 2, 2).close()
-    runs = [record_frames(config, n, fps, t0, t1) for n in names]
+    runs = [record_frames(config, n, every, t0, t1) for n in names]
     n_frames = len(runs[0][0])
     panel_w = width // len(names)
     view_h = max(2, round(VIEW_SHARE * height))
@@ -183,10 +217,14 @@ def render(config: Config, out: str | Path, controller: str = "fuzzy_skyhook", f
             written = out.with_suffix(".gif")
             note = "imageio-ffmpeg is not installed: wrote a GIF instead (pip install imageio-ffmpeg for MP4)"
     if written.suffix.lower() == ".gif":
+        if fps > GIF_MAX_FPS * (1 + 1e-9):  # an .mp4 fallen back to a .gif: keep its delays >= 20 ms
+            keep = math.ceil(fps / GIF_MAX_FPS - 1e-9)
+            canvases, fps = canvases[::keep], fps / keep
+            note += f"; every {keep}th frame kept, {fps:g} fps (a .gif holds at most {GIF_MAX_FPS:g})"
         with atomic_path(written) as tmp:
             canvases[0].save(tmp, save_all=True, append_images=canvases[1:], duration=round(1000 / fps),
-                             loop=0)
-    return {"file": str(written), "frames": n_frames, "fps": fps, "t_start_s": float(runs[0][0][0]),
+                             loop=0)  # >= 20 ms (frame_ticks)
+    return {"file": str(written), "frames": len(canvases), "fps": fps, "t_start_s": float(runs[0][0][0]),
             "t_end_s": float(runs[0][0][-1]), "exaggeration": exaggeration, "controllers": list(names),
             "camera": camera, "size_px": [width, height], "note": note}
 

@@ -20,7 +20,8 @@ def heatmap(result: SweepResult, grid: dict[str, Sequence], path: Path) -> Path 
 
     Returns the PNG's path, or ``None`` (nothing drawn) when the grid does not
     have exactly two keys or no controller other than the baseline ran.  A
-    cell without a reduction (failed case or failed baseline) reads "failed".
+    cell without a reduction (failed case or failed baseline) reads "failed", one whose baseline is zero
+    (no fault energy at that point) "n/a".
     """
     import matplotlib.pyplot as plt  # after hoist_mj.views.plots chose the backend
 
@@ -33,19 +34,21 @@ def heatmap(result: SweepResult, grid: dict[str, Sequence], path: Path) -> Path 
     ys = [normalise(keys[0], v) for v in grid[keys[0]]]
     xs = [normalise(keys[1], v) for v in grid[keys[1]]]
     fig, axes = plt.subplots(1, len(ctrls), figsize=(4.2 * len(ctrls) + 1.0, 3.8), squeeze=False)
-    vals = [r.get("rms_reduction_pct", np.nan) for r in result.reductions.values()]
-    lim = max([abs(v) for v in vals if np.isfinite(v)] + [1.0])
+    vals = [r.get("rms_reduction_pct") for r in result.reductions.values()]
+    lim = max([abs(v) for v in vals if v is not None and np.isfinite(v)] + [1.0])
     for ax, name in zip(axes[0], ctrls, strict=False):
         z = np.full((len(ys), len(xs)), np.nan)
+        label = np.full((len(ys), len(xs)), "failed", dtype=object)
         for c in result.cases:
             if c.controller == name and c.key in result.reductions:
                 y, x = c.point()
-                z[ys.index(y), xs.index(x)] = result.reductions[c.key]["rms_reduction_pct"]
+                value = result.reductions[c.key]["rms_reduction_pct"]
+                z[ys.index(y), xs.index(x)] = np.nan if value is None else value
+                label[ys.index(y), xs.index(x)] = "n/a" if value is None else f"{value:.1f}"  # n/a: zero baseline
         im = ax.imshow(z, origin="lower", cmap="RdBu", vmin=-lim, vmax=lim, aspect="auto")
         for i in range(len(ys)):
             for j in range(len(xs)):
-                ax.text(j, i, "failed" if np.isnan(z[i, j]) else f"{z[i, j]:.1f}", ha="center", va="center",
-                        fontsize=8)
+                ax.text(j, i, label[i, j], ha="center", va="center", fontsize=8)
         ax.set_xticks(range(len(xs)), [_tick(v) for v in xs])
         ax.set_yticks(range(len(ys)), [_tick(v) for v in ys])
         ax.set_xlabel(f"{keys[1]} ({unit_of(keys[1])})")

@@ -12,7 +12,7 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-from hoist_mj.errors import ParameterError
+from hoist_mj.errors import ParameterError, UserError
 from hoist_mj.model.faults.base import SIDES, Fault, label_of
 from hoist_mj.model.faults.measured import MeasuredProfile
 from hoist_mj.model.faults.profile import Chords, GuideProfile, guide_profile
@@ -72,8 +72,8 @@ def fault_from_table(table: dict, where: str, base_dir: str | Path | None = None
                 value = float(value)
             kwargs[key] = value
         return cls(**kwargs)
-    except ParameterError as exc:
-        raise ParameterError(f"{where}: {exc}") from None
+    except UserError as exc:  # a bad value, or the file it names
+        raise type(exc)(f"{where}: {exc}") from None
 
 
 def fault_to_table(fault: Fault) -> dict:

@@ -27,12 +27,17 @@ HEADER = ("position_m", "offset_m")
 
 def read_profile_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """Positions (m) and offsets (m) from a survey CSV; errors name the file and the line."""
+    if path.is_dir():
+        raise InputFileError(f"profile file {path}: is a folder; allowed a CSV file {','.join(HEADER)}")
     if not path.is_file():
-        raise InputFileError(f"profile file not found: {path}")
+        raise InputFileError(f"profile file {path}: no such file")
     try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputFileError(f"{path}: cannot read the profile: {exc}") from None
+        # utf-8-sig: a leading byte-order mark (Excel's "CSV UTF-8") is not part of the header.
+        text = path.read_text(encoding="utf-8-sig")
+    except OSError as exc:
+        raise InputFileError(f"profile file {path}: cannot read: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ParameterError(f"{path}: not UTF-8 text (byte {exc.start}); allowed a CSV file saved as UTF-8") from None
     rows = list(csv.reader(text.splitlines()))
     if not rows or tuple(c.strip() for c in rows[0]) != HEADER:
         got = ",".join(rows[0]) if rows else "(empty file)"

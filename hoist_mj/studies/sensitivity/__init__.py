@@ -9,12 +9,15 @@ are :mod:`hoist_mj.views.sensitivity_figures`, the command
 from hoist_mj.studies.sensitivity.engine import (
     CONTROLLER,
     FACTORS,
+    FAULT_SIZE,
     FLAT_TOLERANCE,
     PARAMETERS,
     SensitivityResult,
     default_value,
     elasticity,
+    fault_size_note,
     make_cases,
+    parameters_for,
     range_elasticity,
     ranking,
     run_sensitivity,
@@ -31,6 +34,8 @@ from hoist_mj.studies.sensitivity.paper import (
     reason,
 )
 
-__all__ = ["CONTROLLER", "FACTORS", "FLAT_TOLERANCE", "MARKS", "PAPER_FINDINGS", "PARAMETERS", "TIE_TOLERANCE",
-           "SensitivityResult", "compare_with_paper", "default_value", "elasticity", "make_cases", "peak_mechanism",
+__all__ = ["CONTROLLER", "FACTORS", "FAULT_SIZE", "FLAT_TOLERANCE", "MARKS", "PAPER_FINDINGS", "PARAMETERS",
+           "TIE_TOLERANCE",
+           "SensitivityResult", "compare_with_paper", "default_value", "elasticity", "fault_size_note", "make_cases",
+           "parameters_for", "peak_mechanism",
            "range_elasticity", "ranking", "reason", "run_sensitivity", "study_context", "tabulate", "trend"]

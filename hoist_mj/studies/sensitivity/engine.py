@@ -25,18 +25,19 @@ resumes.  The comparison with the paper is :mod:`.paper`, the figures
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from hoist_mj.errors import ParameterError
-from hoist_mj.model.config_io import config_to_dict
+from hoist_mj.io_safe import write_json
+from hoist_mj.model.config_io import config_to_dict, parse_override_key
 from hoist_mj.model.params import Config
 from hoist_mj.studies import sweep
-from hoist_mj.studies.sweep.store import write_json_atomic
 
-#: name in sensitivity.json -> (override key, unit, description)
+#: name in sensitivity.json -> (override key, unit, description), on the default config (a step).
 PARAMETERS = {
     "m": ("hoist.m", "kg", "container mass"),
     "J": ("hoist.J", "kg*m^2", "container pitch inertia"),
@@ -48,6 +49,56 @@ PARAMETERS = {
     "step_height": ("fault.height", "m", "guide step height"),
     "speed": ("scenario.speed", "m/s", "hoisting speed"),
 }
+#: The fault's size, by the kind of the first fault (the one the first impact meets first, as the paper's
+#: step): kind -> (field, parameter name, description).  The size is what scales the fault's offset; a
+#: surveyed profile's offsets are data with no one size, so it has none (the study varies the rest).
+FAULT_SIZE = {
+    "step": ("height", "step_height", "guide step height"),
+    "bump": ("height", "bump_height", "embossment height"),
+    "ramp": ("height", "ramp_height", "incline height"),
+    "bend": ("amplitude", "bend_amplitude", "bow amplitude"),
+    "gap": ("width", "gap_width", "open-joint width"),
+    "random": ("rms", "random_rms", "irregularity RMS"),
+}
+#: Where the fault-size parameter sits in :data:`PARAMETERS` (its order in tables).
+_SIZE_SLOT = "step_height"
+
+
+def parameters_for(config: Config) -> dict:
+    """The study's parameters for ``config``: :data:`PARAMETERS` with the first fault's own size
+    (:data:`FAULT_SIZE`) in place of the step height, or without it for a surveyed profile.
+
+    Refused (``ParameterError``, with the reason): no fault (the index is the
+    impact at a fault), or a first fault of zero size (every run's index is 0).
+    """
+    if not config.faults:
+        raise ParameterError("the config has no fault: the sensitivity index is the first-impact peak at a fault; "
+                             "allowed a config with one ([fault] or [[faults]])")
+    fault = config.faults[0]
+    out = {}
+    for name, spec in PARAMETERS.items():
+        if name != _SIZE_SLOT:
+            out[name] = spec
+        elif fault.kind in FAULT_SIZE:
+            fld, size_name, desc = FAULT_SIZE[fault.kind]
+            unit = next(f.metadata.get("unit", "-") for f in dataclasses.fields(fault) if f.name == fld)
+            value = getattr(fault, fld)
+            if value == 0:
+                raise ParameterError(f"faults[0] ({fault.kind}) {fld} = {value!r} {unit} is invalid for the "
+                                     "sensitivity study: a fault of zero size gives a zero index in every run; "
+                                     "allowed a fault of non-zero size")
+            out[size_name] = (f"faults.0.{fld}", unit, desc)
+    return out
+
+
+def fault_size_note(config: Config) -> str:
+    """Why the fault's size is not among the parameters ("" when it is)."""
+    if config.faults and config.faults[0].kind not in FAULT_SIZE:
+        return (f"faults[0] is a {config.faults[0].kind} fault: its offsets are data with no one size parameter, "
+                "so its size is not varied")
+    return ""
+
+
 #: Multiples of each default (see the module docstring for why these).
 FACTORS = (0.5, 0.75, 0.95, 1.0, 1.05, 1.25, 1.5)
 CONTROLLER = "none"
@@ -70,33 +121,38 @@ def _check_factors(factors: Sequence[float]) -> tuple[float, ...]:
     return tuple(sorted(fs))
 
 
-def _check_parameters(names: Sequence[str] | None) -> list[str]:
+def _check_parameters(names: Sequence[str] | None, config: Config) -> list[str]:
+    allowed = parameters_for(config)
     if names is None:
-        return list(PARAMETERS)
-    unknown = [n for n in names if n not in PARAMETERS]
+        return list(allowed)
+    unknown = [n for n in names if n not in allowed]
     if unknown or not names:
+        note = fault_size_note(config)
         raise ParameterError(f"parameters {list(names)} is invalid: allowed a non-empty subset of "
-                             f"{', '.join(PARAMETERS)}")
+                             f"{', '.join(allowed)}" + (f" ({note})" if note else ""))
     return list(names)
 
 
 def default_value(config: Config, name: str) -> float:
-    """The value of parameter ``name`` in ``config`` (SI unit of ``PARAMETERS[name]``)."""
-    section, _, fld = PARAMETERS[name][0].partition(".")
-    return float(getattr(getattr(config, section), fld))
+    """The value of parameter ``name`` in ``config`` (SI unit of its entry in :func:`parameters_for`)."""
+    key = parameters_for(config)[name][0]
+    section, index, fld = parse_override_key(key)
+    obj = config.faults[index] if section == "faults" else getattr(config, section)
+    return float(getattr(obj, fld))
 
 
 def make_cases(config: Config, parameters: Sequence[str] | None = None, factors: Sequence[float] = FACTORS,
                plant: str = "prototype") -> tuple[list[sweep.Case], dict[str, list[tuple[float, sweep.Case]]]]:
     """The unique cases (the default run once) and, per parameter, ``[(value, case)]`` in factor order."""
-    names = _check_parameters(parameters)
+    names = _check_parameters(parameters, config)
+    spec = parameters_for(config)
     factors = _check_factors(factors)
     base = config_to_dict(config)
     default_case = sweep.Case(base, (), CONTROLLER, plant)
     cases = [default_case]
     per: dict[str, list[tuple[float, sweep.Case]]] = {}
     for name in names:
-        key = PARAMETERS[name][0]
+        key = spec[name][0]
         p0 = default_value(config, name)
         per[name] = []
         for f in factors:
@@ -157,7 +213,7 @@ def study_context(config: Config, table: dict) -> dict:
     """Numbers the comparison with the paper quotes, all computed (SI units; ``None`` where unavailable).
 
     The model's shoe and translation modes (frequency, damping ratio), the
-    roller's climb time over the step's envelope ``sqrt(2 R h) / v``, the delay
+    roller's climb time over the step's envelope ``sqrt(2 R h) / v`` (a step only), the delay
     of the first-impact peak after the first contact at the default, and the
     shoes' positions about the centre of mass.
     """
@@ -176,7 +232,8 @@ def study_context(config: Config, table: dict) -> dict:
     return {"shoe_mode_hz": shoe[0].frequency_hz if shoe else None,
             "shoe_mode_damping_ratio": shoe[0].damping_ratio if shoe else None,
             "translation_mode_hz": trans[0].frequency_hz if trans else None,
-            "envelope_climb_s": math.sqrt(2.0 * h.roller_radius * abs(config.fault.height)) / config.scenario.speed,
+            "envelope_climb_s": (math.sqrt(2.0 * h.roller_radius * abs(config.fault.height)) / config.scenario.speed
+                                 if config.fault is not None and config.fault.kind == "step" else None),
             "peak_delay_s": delay, "l_h1_m": h.l_h1, "l_h2_m": h.l_h2}
 
 
@@ -195,8 +252,9 @@ def tabulate(config: Config, per: dict[str, list[tuple[float, sweep.Case]]],
     """``({parameter: entry}, failures)`` from the case records (by key) of :func:`make_cases`' cases."""
     table: dict = {}
     failures = []
+    spec = parameters_for(config)
     for name, pts in per.items():
-        key, unit, desc = PARAMETERS[name]
+        key, unit, desc = spec[name]
         values = [v for v, _ in pts]
         peaks, delays = [], []
         for v, c in pts:
@@ -237,7 +295,7 @@ def run_sensitivity(config: Config, out: str | Path, *, parameters: Sequence[str
 
     out = Path(out)
     cases, per = make_cases(config, parameters, factors, plant)
-    keys = [PARAMETERS[n][0] for n in per]
+    keys = [parameters_for(config)[n][0] for n in per]
     manifest = {"study": "sensitivity", "plant": plant, "controller": CONTROLLER, "parameters": list(per),
                 "factors": list(_check_factors(factors)), "base_config": config_to_dict(config)}
     res = sweep.run_sweep(cases, out, spec, resume=resume, retry_failed=retry_failed, force=force,
@@ -249,11 +307,11 @@ def run_sensitivity(config: Config, out: str | Path, *, parameters: Sequence[str
     doc = {"parameters": table, "index": INDEX, "plant": plant, "controller": CONTROLLER, "failures": failures,
            "warnings": warnings,
            "context": context, "peak_mechanism": peak_mechanism(context), "comparison": comparison,
-           "config": config_to_dict(config)}
+           "fault_size": fault_size_note(config) or None, "config": config_to_dict(config)}
     out.mkdir(parents=True, exist_ok=True)
     # sensitivity.json holds exactly {parameter: {...}}; the context goes beside it.
-    write_json_atomic(out / "sensitivity.json", table)
-    write_json_atomic(out / "sensitivity_summary.json", doc)
+    write_json(out / "sensitivity.json", table, indent=1)
+    write_json(out / "sensitivity_summary.json", doc, indent=1)
     figs = []
     if figures:
         from hoist_mj.views.sensitivity_figures import write_figures

@@ -30,13 +30,16 @@ _SHOE_MODE = "the index is the shoe mode's overshoot (see what makes the peak)"
 
 def peak_mechanism(context: dict) -> str:
     """What makes the first-impact peak: the envelope climb and the shoe mode, with the model's numbers."""
-    hz, zeta, climb = context.get("shoe_mode_hz"), context.get("shoe_mode_damping_ratio"), context["envelope_climb_s"]
+    hz, zeta, climb = (context.get("shoe_mode_hz"), context.get("shoe_mode_damping_ratio"),
+                       context.get("envelope_climb_s"))
     if hz is None:
         return ""
     quarter = 0.25 / hz
     lead = (f"The first-impact peak comes {context['peak_delay_s'] * 1e3:.0f} ms after the first contact: about"
             if context.get("peak_delay_s") is not None else "The first-impact peak follows")
-    text = (f"{lead} the envelope climb ({climb * 1e3:.1f} ms = sqrt(2 R h) / v) plus a quarter period "
+    climb_text = (f"the envelope climb ({climb * 1e3:.1f} ms = sqrt(2 R h) / v) plus " if climb is not None
+                  else "the climb over the fault's envelope plus ")
+    text = (f"{lead} {climb_text}a quarter period "
             f"({quarter * 1e3:.0f} ms) of the {hz:.1f} Hz shoe mode (zeta = {zeta:.2f}). The index is that mode's "
             "overshoot, passed to the container by the buffer")
     if context.get("translation_mode_hz") is not None:

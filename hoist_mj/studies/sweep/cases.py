@@ -21,20 +21,26 @@ and the sweep runs the full product (grid keys in file order, then controllers).
 from __future__ import annotations
 
 import dataclasses
-import functools
-import hashlib
 import itertools
-import json
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import hoist_mj
 from hoist_mj.errors import ParameterError
-from hoist_mj.model.config_io import check_override_key, config_to_dict, normalise_override, override_unit, read_toml
+from hoist_mj.model.config_io import (
+    check_override_key,
+    config_to_dict,
+    fault_indices,
+    normalise_override,
+    override_unit,
+    parse_override_key,
+    read_toml,
+    resolve_file_value,
+)
 from hoist_mj.model.params import Config
 from hoist_mj.sim.plants import PLANTS, check_plant
+from hoist_mj.studies.cache_key import code_version, content_key, file_digests, files_read
 
 #: Part of every case key: bump it when a record's content changes, so that
 #: ``resume`` does not mix records of two formats in one table.
@@ -59,28 +65,6 @@ def unit_of(key: str) -> str:
     return override_unit(key)
 
 
-@functools.lru_cache(maxsize=1)
-def code_version() -> str:
-    """Hash of the simulation's source (``hoist_mj``, ``controllers``, ``models``): part of every case key.
-
-    A result computed by other code is another result: ``resume`` must not
-    reuse it, and a cluster worker with another install must not answer for
-    this one (:func:`hoist_mj.studies.sweep.engine.run_case` refuses the case).
-    """
-    root = Path(hoist_mj.__file__).resolve().parent.parent
-    h = hashlib.sha256()
-    for folder, pattern in (("hoist_mj", "*.py"), ("controllers", "*.py"), ("models", "*.xml")):
-        for p in sorted((root / folder).rglob(pattern)):
-            h.update(p.relative_to(root).as_posix().encode())
-            h.update(p.read_bytes())
-    return h.hexdigest()[:12]
-
-
-def _canonical(obj: Any) -> str:
-    # json.dumps writes floats with repr: two inputs that differ in any digit differ here.
-    return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=True)
-
-
 @dataclass(frozen=True)
 class Case:
     """One run: ``base`` (nested config dict) + ``overrides`` + controller, on a plant.
@@ -95,16 +79,21 @@ class Case:
     controller: str
     plant: str = "prototype"
     code: str = dataclasses.field(default_factory=code_version)
+    #: ``((path, SHA-256), ...)`` of the files the case reads, taken when the case is made.
+    files: tuple = dataclasses.field(default=None, compare=False)
+
+    def __post_init__(self) -> None:
+        if self.files is None:
+            object.__setattr__(self, "files", file_digests(files_read(self.base, self.overrides)))
 
     def __hash__(self) -> int:
         return hash(self.key)
 
     @property
     def key(self) -> str:
-        text = _canonical({"base": self.base, "overrides": sorted([k, v] for k, v in self.overrides),
-                           "controller": self.controller, "plant": self.plant, "record": RECORD_VERSION,
-                           "code": self.code})
-        return hashlib.sha256(text.encode()).hexdigest()[:16]
+        inputs = {"base": self.base, "overrides": sorted([k, v] for k, v in self.overrides),
+                  "controller": self.controller, "plant": self.plant, "record": RECORD_VERSION, "code": self.code}
+        return content_key(inputs, self.files)
 
     def label(self) -> str:
         parts = [f"{k}={v!r}" for k, v in self.overrides] + [f"controller={self.controller}"]
@@ -128,6 +117,10 @@ def make_cases(base: Config, grid: dict[str, Sequence], controllers: Sequence[st
         if isinstance(values, str | bytes) or not isinstance(values, Sequence) or len(values) == 0:
             raise ParameterError(f"grid key {k!r} = {values!r} is invalid: allowed a non-empty list of values")
     base_dict = config_to_dict(base)
+    for k in keys:  # a grid key naming a fault the config lacks fails every case: refuse it once, now
+        section, index, _ = parse_override_key(k)
+        if section == "faults" and index >= len(base_dict["faults"]):
+            raise ParameterError(f"grid key {k!r} is invalid: {fault_indices(len(base_dict['faults']))}")
     cases = []
     for combo in itertools.product(*(grid[k] for k in keys)):
         ov = tuple((k, normalise(k, v)) for k, v in zip(keys, combo, strict=True))
@@ -148,6 +141,7 @@ def load_grid(path: str | Path) -> tuple[dict[str, list], list[str], str | None]
     """
     path = Path(path)
     data = read_toml(path, "grid")
+    base_dir = path.resolve().parent
     unknown = sorted(set(data) - {"grid", "controllers", "plant"})
     if unknown:
         raise ParameterError(f"{path}: unknown top-level key(s) {', '.join(map(repr, unknown))}; "
@@ -172,6 +166,12 @@ def load_grid(path: str | Path) -> tuple[dict[str, list], list[str], str | None]
                 check_key(dotted)
                 if not isinstance(v, list) or not v:
                     raise ParameterError(f"{path}: grid key {dotted!r} = {v!r} is invalid: allowed a non-empty list")
+                if dotted.rpartition(".")[2] == "file":  # the one path rule: from the grid file's folder
+                    v = [resolve_file_value(f, base_dir) for f in v]
+                    missing = [f for f in v if not (isinstance(f, str) and Path(f).is_file())]
+                    if missing:
+                        raise ParameterError(f"{path}: grid key {dotted!r}: {missing[0]!r} is not a file; allowed "
+                                             f"CSV files, a relative name read from {base_dir}")
                 grid[dotted] = v
 
     flatten("", table)

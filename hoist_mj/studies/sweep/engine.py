@@ -232,7 +232,7 @@ def _run(cases: list[Case], out: Path, spec: ExecutorSpec, records: dict[str, di
     csv_path, json_path = out / store.RESULTS, out / store.MANIFEST
     manifest.update(executor=spec.describe(), cases=len(cases), results=str(csv_path))
     # sweep.json first, then the table: "running" claims no row count, so the two agree at every instant.
-    store.write_json_atomic(json_path, {**manifest, "status": "running"})
+    store.write_json(json_path, {**manifest, "status": "running"})
     # Start the streaming table from the records on disk: a row whose record never landed disappears here.
     store.write_csv(csv_path, header, (store.csv_row(records[c.key], grid_keys) for c in cases if c.key in records))
     bar = progress_bar(f"{label} ({spec.describe()})", len(cases), len(skipped), enabled=progress)
@@ -241,7 +241,8 @@ def _run(cases: list[Case], out: Path, spec: ExecutorSpec, records: dict[str, di
     table = store.RowAppender(csv_path)
 
     def record(rec: dict) -> None:
-        store.write_json_atomic(out / store.CASES / f"{rec['key']}.json", rec)  # the record first: resume trusts it
+        rec = store.record_as_stored(rec)  # the same record whether just run or read back on resume
+        store.write_json(out / store.CASES / f"{rec['key']}.json", rec)  # the record first: resume trusts it
         table.append(store.csv_row(rec, grid_keys))
         records[rec["key"]] = rec
         executed.append(rec["key"])
@@ -286,7 +287,7 @@ def _run(cases: list[Case], out: Path, spec: ExecutorSpec, records: dict[str, di
         # After the table's last row: "interrupted" with exactly the rows it holds (counted on
         # disk: the interruption may have landed between a row's write and its count).
         with contextlib.suppress(Exception):
-            store.write_json_atomic(json_path, {**manifest, "status": "interrupted",
+            store.write_json(json_path, {**manifest, "status": "interrupted",
                                                 "done": len(store.result_keys(out))})
         raise
     finally:
@@ -303,5 +304,5 @@ def _run(cases: list[Case], out: Path, spec: ExecutorSpec, records: dict[str, di
                     wall_time_s=wall, cases_per_s=len(executed) / wall if wall > 0 else float("nan"),
                     results_sha256=sha)
     # After the final table: a "complete" sweep.json always describes the table on disk.
-    store.write_json_atomic(json_path, manifest)
+    store.write_json(json_path, manifest)
     return result

@@ -78,7 +78,7 @@ def check_is_folder(out: Path) -> None:
 def _other_cases(foreign: dict[str, dict], n_rows: int) -> str:
     """Why records are not this sweep's, as far as they tell."""
     codes = sorted({r.get("code") for r in foreign.values()} - {None, code_version()})
-    why = "another grid, --config, plant or controllers"
+    why = "another grid, --config, plant or controllers, or an input file (a profile CSV) edited since"
     if codes and all(r.get("code") != code_version() for r in foreign.values()):
         why = f"made by hoist-mj code {', '.join(codes)}; this is {code_version()}"
     what = f"{len(foreign)} finished case record(s)" if foreign else f"{n_rows} result row(s)"

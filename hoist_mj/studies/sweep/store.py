@@ -1,14 +1,15 @@
 """The sweep's files: case records (``cases/<key>.json``), ``results.csv``, ``sweep.json``, all written atomically.
 
 Floats are written with ``repr`` (the shortest text that reads back to the
-same double), so a table read back compares exactly.
+same double), so a table read back compares exactly; an undefined number
+(NaN, e.g. a settling time never reached) is an empty cell, and ``null`` in the
+JSON records.
 
-No partial file ever carries a final name: whole files are written to
-``<name>.tmp<pid>`` beside it, flushed to disk and renamed over it (a rename is
-atomic on POSIX file systems and on NTFS); the streaming table grows by one
-``write`` call per row on a file opened for appending, which a signal or a
-killed process cannot split.  A temporary left by a killed process is stale
-and :func:`stale_temporaries` finds it.
+Every file goes through :mod:`hoist_mj.io_safe`, the project's one writer: whole
+files under a temporary name, flushed and renamed (a reader sees the old file
+or the whole new one), strict JSON; the streaming table grows by one ``write``
+call per row (:class:`hoist_mj.io_safe.AppendStream`).  A temporary left by a
+killed process is stale and :func:`stale_temporaries` finds it.
 """
 
 from __future__ import annotations
@@ -17,13 +18,12 @@ import csv
 import hashlib
 import io
 import json
-import os
-import re
+import math
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from hoist_mj.sim.signals import json_default
+from hoist_mj import io_safe
 from hoist_mj.studies.sweep.events import warning_text
 
 #: Scalar metrics written as CSV columns (``summarize`` gives more; the JSON has all).
@@ -40,7 +40,6 @@ STATUSES = ("ok", "warning", "failed")
 RESULTS = "results.csv"
 MANIFEST = "sweep.json"
 CASES = "cases"
-_TEMPORARY = re.compile(r".+\.tmp\d+")
 
 
 def _fmt(value: Any) -> str:
@@ -49,7 +48,8 @@ def _fmt(value: Any) -> str:
     if isinstance(value, bool):
         return str(value)
     if isinstance(value, float):
-        return repr(value)  # shortest string that reads back to the same double
+        # The shortest string that reads back to the same double; undefined is empty, as a record's null.
+        return repr(value) if math.isfinite(value) else ""
     return str(value)
 
 
@@ -69,23 +69,15 @@ def csv_row(rec: dict, grid_keys: Sequence[str], reduction: dict | None = None) 
                rec["key"]])
 
 
-def write_atomic(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary name: a reader sees the old file or the whole new one."""
-    path = Path(path)
-    tmp = path.with_name(f"{path.name}.tmp{os.getpid()}")
-    try:
-        with open(tmp, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())  # the data is on disk before the name points at it
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+def record_as_stored(rec: dict) -> dict:
+    """``rec`` as its JSON file holds it (numpy unpacked, NaN as ``None``): a record read back from
+    disk on ``resume`` and one just computed are then the same record."""
+    return io_safe.jsonable(rec)
 
 
-def write_json_atomic(path: Path, obj: Any) -> None:
-    """``obj`` as indented JSON, written atomically (:func:`write_atomic`)."""
-    write_atomic(path, json.dumps(obj, indent=1, default=json_default).encode())
+def write_json(path: Path, obj: Any) -> None:
+    """``obj`` as indented strict JSON, atomically (:func:`hoist_mj.io_safe.write_json`)."""
+    io_safe.write_json(path, obj, indent=1)
 
 
 def table_bytes(header: list[str], rows: Iterable[list[str]]) -> bytes:
@@ -100,7 +92,7 @@ def table_bytes(header: list[str], rows: Iterable[list[str]]) -> bytes:
 def write_csv(path: Path, header: list[str], rows: Iterable[list[str]]) -> str:
     """Write a whole table atomically; return its SHA-256 (hex), which ``sweep.json`` records."""
     data = table_bytes(header, rows)
-    write_atomic(path, data)
+    io_safe.write_bytes(path, data)
     return hashlib.sha256(data).hexdigest()
 
 
@@ -110,20 +102,18 @@ def file_sha256(path: Path) -> str:
 
 
 class RowAppender:
-    """The streaming ``results.csv``: one ``os.write`` of a whole line per row, on a file opened for appending."""
+    """The streaming ``results.csv``: one whole CSV line per row (:class:`hoist_mj.io_safe.AppendStream`)."""
 
     def __init__(self, path: Path):
-        self._fd = os.open(path, os.O_WRONLY | os.O_APPEND)
+        self._stream = io_safe.AppendStream(path)
 
     def append(self, row: list[str]) -> None:
         buf = io.StringIO()
         csv.writer(buf, lineterminator="\n").writerow(row)
-        data = buf.getvalue().encode()
-        if os.write(self._fd, data) != len(data):
-            raise OSError(f"short write to results.csv ({len(data)} bytes asked): is the disk full?")
+        self._stream.append(buf.getvalue().encode())
 
     def close(self) -> None:
-        os.close(self._fd)
+        self._stream.close()
 
 
 def load_records(out: Path) -> dict[str, dict]:
@@ -133,6 +123,8 @@ def load_records(out: Path) -> dict[str, dict]:
     if not folder.is_dir():
         return recs
     for p in sorted(folder.glob("*.json")):
+        if p.name.startswith("."):
+            continue  # a temporary (io_safe.temporary_name), not a record
         try:
             rec = json.loads(p.read_text(encoding="utf-8"))
         except (OSError, ValueError):
@@ -166,17 +158,14 @@ def read_manifest(out: Path) -> dict | None:
 
 
 def stale_temporaries(out: Path) -> list[Path]:
-    """Temporaries (``<name>.tmp<pid>``) in ``out`` and ``out/cases``: left by a killed process."""
-    found = []
-    for folder in (Path(out), Path(out) / CASES):
-        if folder.is_dir():
-            found += [p for p in folder.iterdir() if p.is_file() and _TEMPORARY.fullmatch(p.name)]
-    return sorted(found)
+    """Temporaries (:func:`hoist_mj.io_safe.temporary_name`) in ``out`` and ``out/cases``: left by a killed
+    process (the caller holds the folder's lock, so no live writer owns them)."""
+    return sorted(io_safe.temporaries_in(out) + io_safe.temporaries_in(Path(out) / CASES))
 
 
 def update_manifest(out: Path, **fields: Any) -> dict:
     """Add ``fields`` to ``out/sweep.json`` (atomically) and return the new content."""
     doc = read_manifest(out) or {}
     doc.update(fields)
-    write_json_atomic(Path(out) / MANIFEST, doc)
+    write_json(Path(out) / MANIFEST, doc)
     return doc
