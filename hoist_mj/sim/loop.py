@@ -48,15 +48,34 @@ from hoist_mj.sim.signals import SimResult
 ENGINES = ("auto", "python")
 
 
-def run(config: Config, controller: Controller | str, plant=None, *, plant_kind: str = "prototype",
+def _shown(value) -> str:
+    text = repr(value)
+    return f"{text[:60]}... ({type(value).__name__})" if len(text) > 60 else f"{text} ({type(value).__name__})"
+
+
+def _as_config(config) -> Config:
+    """``config`` as a :class:`Config`: one already, or a dict in the TOML layout (``config_from_dict``:
+    ``{"hoist": {"m": 12000.0}}`` is the defaults with that mass); anything else is refused in one line."""
+    if isinstance(config, Config):
+        return config
+    if isinstance(config, dict):
+        from hoist_mj.model.config_io import config_from_dict
+        return config_from_dict(config)
+    raise ParameterError(f"config = {_shown(config)} is invalid: allowed a Config (hoist_mj.params.default_config(), "
+                         "load_config(path)) or a dict in the TOML layout, e.g. {'hoist': {'m': 12000.0}}")
+
+
+def run(config: Config | dict, controller: Controller | str, plant=None, *, plant_kind: str = "prototype",
         damper=None, progress: Callable[[int, int], None] | None = None,
         observer: Callable[[int, object], None] | None = None, engine: str = "auto") -> SimResult:
     """Run one controller on one scenario and record every signal.
 
     Parameters
     ----------
-    config : hoist, fault, scenario.
+    config : hoist, fault, scenario: a :class:`Config`, or a dict in the TOML layout applied over the
+        defaults (``{"hoist": {"m": 12000.0}, "faults": [...]}``, as :func:`hoist_mj.model.config_io.config_from_dict`).
     controller : a :class:`controllers.Controller` or a registry name (``controllers.NAMES``).
+        Anything else (``None``, a dict, a number) is a one-line ``ParameterError`` saying what is allowed.
     plant : an existing plant to reuse (it is reset); else one of ``plant_kind``
         (``hoist_mj.sim.plants.PLANTS``) is built.
     damper : the actuation (``hoist_mj.sim.actuation``: MR dampers, none, an
@@ -82,8 +101,16 @@ def run(config: Config, controller: Controller | str, plant=None, *, plant_kind:
     """
     if engine not in ENGINES:
         raise ParameterError(f"engine = {engine!r} is invalid: allowed one of {', '.join(map(repr, ENGINES))}")
+    config = _as_config(config)
     if isinstance(controller, str):
         controller = make_controller(controller, config)
+    elif not isinstance(controller, Controller):
+        from controllers import NAMES
+        raise ParameterError(f"controller = {_shown(controller)} is invalid: allowed a controllers.Controller "
+                             f"or a registry name ({', '.join(NAMES)})")
+    if isinstance(plant, str):
+        raise ParameterError(f"plant = {plant!r} is invalid: allowed a plant object or None; to choose the kind, "
+                             f"plant_kind={plant!r}")
     if plant is None:
         plant = make_plant(config, plant_kind)
     if damper is None:

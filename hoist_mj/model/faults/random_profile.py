@@ -36,6 +36,13 @@ N_COMPONENTS = 256
 SAMPLES_PER_WAVELENGTH = 100
 #: ISO 8608's waviness (the exponent of the displacement PSD), the default.
 DEFAULT_EXPONENT = 2.0
+#: Most grid points of one fault's spline (``(end - start) / wavelength_min * SAMPLES_PER_WAVELENGTH``):
+#: building it costs ~256 cosines a point, ~10 s for 500 000 on a loaded 2-core machine (47 s measured for
+#: 2 million), so a longer stretch or a shorter wavelength is refused when the fault is made, not minutes later.
+MAX_SPLINE_POINTS = 500_000
+#: Allowed exponents: ISO 8608 takes 2, measured road and rail profiles lie within about 1.5-3.5; the
+#: further out, the more of the RMS sits at one end of the band (at 400, all of it in the longest wavelength).
+EXPONENT_RANGE = (0.0, 10.0)
 
 
 @dataclass(frozen=True)
@@ -63,6 +70,16 @@ class RandomIrregularity(Fault):
                               f"> wavelength_min ({self.wavelength_min:g} m)")
         if self.end <= self.start:
             raise value_error(label, "end", self.end, "m", f"> start ({self.start:g} m)")
+        lo, hi = EXPONENT_RANGE
+        if not lo <= self.exponent <= hi:
+            raise value_error(label, "exponent", self.exponent, "", f"{lo:g} to {hi:g} (ISO 8608: 2; measured "
+                              "road and rail profiles about 1.5-3.5; beyond, one end of the band carries the RMS)")
+        shortest = (self.end - self.start) * SAMPLES_PER_WAVELENGTH / MAX_SPLINE_POINTS
+        if self.wavelength_min < shortest:
+            raise value_error(label, "wavelength_min", self.wavelength_min, "m",
+                              f">= {shortest:.3g} m for this {self.end - self.start:g} m stretch (the face is "
+                              f"sampled {SAMPLES_PER_WAVELENGTH} times per shortest wavelength, at most "
+                              f"{MAX_SPLINE_POINTS} samples a fault: split a longer stretch into several faults)")
 
     def span(self):
         return self.start, self.end
@@ -76,8 +93,10 @@ class RandomIrregularity(Fault):
         log_n = edges[:-1] + rng.random(N_COMPONENTS) * np.diff(edges)
         n = np.exp(log_n)
         phase = 2.0 * np.pi * rng.random(N_COMPONENTS)
-        # Power in a log bin: G(n) dn = G(n) n dlog(n), with equal dlog(n).
-        power = n ** (1.0 - self.exponent)
+        # Power in a log bin: G(n) dn = G(n) n dlog(n), with equal dlog(n); in logs, scaled to its largest,
+        # so no exponent of the allowed range overflows whatever the band.
+        log_power = (1.0 - self.exponent) * log_n
+        power = np.exp(log_power - log_power.max())
         amp = np.sqrt(2.0 * power / power.sum()) * self.rms  # sum(amp^2 / 2) = rms^2
         return amp, n, phase
 

@@ -1,0 +1,64 @@
+"""Valid input accepted (a profile CSV with a byte-order mark), and the messages: a cycle that stops before the
+fault, a fault index with no fault, a run that ends before validate's window, the Python API's wrong types."""
+
+from __future__ import annotations
+
+import pytest
+from hostile_inputs import NO_FAULT, one_line_error
+
+from hoist_mj import cosim
+from hoist_mj.cli.main import main
+from hoist_mj.errors import ParameterError
+from hoist_mj.model.config_io import default_config, load_config, with_overrides
+from hoist_mj.studies import sweep, validate
+
+STOPS_SHORT = ('[scenario]\nprofile = "trapezoid"\nspeed = 6.0\nacceleration = 1.5\ndeceleration = 1.5\n'
+               'travel = 5.0\nduration = 8.0\n')
+
+
+def test_a_profile_csv_with_a_byte_order_mark_loads(tmp_path, toml):
+    (tmp_path / "s.csv").write_bytes(b"\xef\xbb\xbfposition_m,offset_m\r\n8.0,0\r\n9.0,0.01\r\n10,0\r\n")
+    cfg = load_config(toml('[[faults]]\nkind = "profile"\nfile = "s.csv"\n'))
+    assert cfg.faults[0].positions == (8.0, 9.0, 10.0) and cfg.faults[0].offsets == (0.0, 0.01, 0.0)
+
+
+@pytest.mark.parametrize("command", ["compare", "simulate", "validate"])
+def test_a_cycle_that_stops_before_the_fault_says_so(tmp_path, toml, capsys, command):
+    assert main([command, "--config", str(toml(STOPS_SHORT)), "--out", str(tmp_path / "o")]) == 2
+    line = one_line_error(capsys)
+    assert "inf" not in line and "scenario.travel = 5.0 m is invalid: the hoisting cycle stops" in line, line
+    assert "before the last roller has passed the faults" in line
+
+
+def test_a_fault_index_without_faults_says_there_is_none(toml):
+    cfg = load_config(toml(NO_FAULT))
+    with pytest.raises(ParameterError, match=r"the config has no fault \(allowed: add one") as err:
+        with_overrides(cfg, {"faults.0.height": 0.01})
+    assert "0--1" not in str(err.value)
+    # A sweep grid naming that fault is refused once, before any case (not a failed row per case).
+    with pytest.raises(ParameterError, match=r"grid key 'faults.0.height' is invalid: the config has no fault"):
+        sweep.make_cases(cfg, {"faults.0.height": [0.01]}, ["none"], plant="analytic")
+
+
+def test_validate_with_a_run_that_ends_before_the_window_is_refused_before_the_runs(toml, monkeypatch):
+    monkeypatch.setattr(validate.analytic_model, "simulate", lambda c: pytest.fail("ran"))
+    cfg = load_config(toml("[scenario]\nduration = 1.0\n"))
+    with pytest.raises(ParameterError, match=r"scenario.duration = 1.0 s is invalid: the post-passage window "
+                                             r"starts at t = 1.3767 s"):
+        validate.compare(cfg)
+
+
+@pytest.mark.parametrize("argument, value", [("config", None), ("config", 3), ("controller", None),
+                                             ("controller", {"kind": "pid"}), ("controller", 3)])
+def test_cosim_run_says_what_it_expects(argument, value):
+    args = {"config": default_config(), "controller": "none", **{argument: value}}
+    with pytest.raises(ParameterError, match=rf"^{argument} = .* \({type(value).__name__}\) is invalid: allowed") as e:
+        cosim.run(args["config"], args["controller"], plant_kind="analytic")
+    assert "\n" not in str(e.value)
+
+
+def test_cosim_run_takes_a_dict_in_the_toml_layout_as_the_config():
+    # Documented in loop.run: a dict is the defaults with those sections applied (config_io.config_from_dict).
+    via_dict = cosim.run({"hoist": {"m": 12000.0}, "scenario": {"duration": 2.5}}, "none", plant_kind="analytic")
+    cfg = with_overrides(default_config(), {"hoist.m": 12000.0, "scenario.duration": 2.5})
+    assert (via_dict["acc"] == cosim.run(cfg, "none", plant_kind="analytic")["acc"]).all()
