@@ -65,11 +65,15 @@ def tuning_space(name: str, config=None) -> dict[str, tuple[float, float, str, f
 
 
 def check_names(names) -> list[str]:
-    """``names`` as a list if every one is a registry name, else ``ParameterError`` naming the first unknown."""
+    """``names`` as a list if every one is a registry name, each once, else ``ParameterError`` naming the
+    first unknown (or the repeated ones)."""
     names = list(names)
     for n in names:
         if n not in _FACTORIES:
             raise ParameterError(f"unknown controller {n!r}: allowed {', '.join(NAMES)}")
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:  # one line, one column per name: a repeat would silently collapse or duplicate them
+        raise ParameterError(f"controller(s) {', '.join(map(repr, twice))} named more than once: allowed each once")
     return names
 
 

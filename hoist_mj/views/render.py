@@ -49,6 +49,8 @@ _COLOURS = {"shoe_{}_arm": (0.95, 0.55, 0.12, 1.0), "roller_{}_visual": (0.78, 0
 #: A .gif's frames are at most this many per second: its delays are whole hundredths of a second, and
 #: common viewers (browsers) show a delay under 20 ms as 100 ms.
 GIF_MAX_FPS = 50.0
+#: Memory the frames may take (RGB, held until the file is written): 2 GB.
+MAX_FRAME_BYTES = 2e9
 
 
 def frame_ticks(fps: float, config: Config, t_start: float, t_end: float, gif: bool) -> int:
@@ -158,6 +160,12 @@ def render(config: Config, out: str | Path, controller: str = "fuzzy_skyhook", f
                              f"{config.scenario.duration:g} s run")
     every = frame_ticks(fps, config, t0, t1, out.suffix.lower() == ".gif")
     fps = 1.0 / (every * config.scenario.control_period)  # the rate the frames really have
+    n_frames = int((t1 - t0) * fps) + 1
+    need = n_frames * width * height * 3  # the frames are held until the file is written
+    if need > MAX_FRAME_BYTES:
+        raise ParameterError(f"width x height = {width} x {height} px is invalid for {n_frames} frames: they need "
+                             f"{need / 1e9:.1f} GB of memory, allowed up to {MAX_FRAME_BYTES / 1e9:g} GB (lower "
+                             "--width/--height or --fps)")
     # An OpenGL context first: a backend that cannot work is reported before the runs.
     open_renderer(mujoco.MjModel.from_xml_string("<mujoco/>"), 2, 2).close()
     runs = [record_frames(config, n, every, t0, t1) for n in names]

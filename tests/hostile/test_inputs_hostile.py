@@ -62,3 +62,11 @@ def test_cosim_run_takes_a_dict_in_the_toml_layout_as_the_config():
     via_dict = cosim.run({"hoist": {"m": 12000.0}, "scenario": {"duration": 2.5}}, "none", plant_kind="analytic")
     cfg = with_overrides(default_config(), {"hoist.m": 12000.0, "scenario.duration": 2.5})
     assert (via_dict["acc"] == cosim.run(cfg, "none", plant_kind="analytic")["acc"]).all()
+
+
+def test_a_grid_value_that_is_no_number_or_a_repeated_controller_is_refused_before_any_case(tmp_path):
+    base = default_config()
+    with pytest.raises(ParameterError, match=r"grid key 'scenario.speed' = \[9.0, nan\] is invalid: nan is not"):
+        sweep.make_cases(base, {"scenario.speed": [9.0, float("nan")]}, ["none"], plant="analytic")
+    with pytest.raises(ParameterError, match=r"controller\(s\) 'none' named more than once"):
+        sweep.make_cases(base, {"scenario.speed": [9.0]}, ["none", "none"], plant="analytic")

@@ -30,3 +30,13 @@ def test_fps_outside_what_the_run_and_file_can_show_is_refused(fps, gif, match):
 def test_frames_land_on_ticks_and_a_gif_on_whole_hundredths(fps, gif, ticks):
     # 30 fps on a .gif: 33.3 ms is no whole number of hundredths; 30 ms (33.3 fps) is, and is what it reports.
     assert _ticks()(fps, default_config(), 1.0, 3.0, gif) == ticks
+
+
+def test_frames_that_would_not_fit_in_memory_are_refused_before_any_run(tmp_path, monkeypatch):
+    pytest.importorskip("PIL")
+    from hoist_mj.views import render as render_module
+
+    monkeypatch.setattr(render_module, "record_frames", lambda *a, **k: pytest.fail("ran"))
+    with pytest.raises(ParameterError, match=r"width x height = 100000 x 720 px is invalid for \d+ frames: they "
+                                             r"need [\d.]+ GB of memory, allowed up to 2 GB"):
+        render_module.render(default_config(), tmp_path / "a.mp4", controller="none", width=100000, height=720)

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -110,12 +111,16 @@ def make_cases(base: Config, grid: dict[str, Sequence], controllers: Sequence[st
     check_plant(plant)
     if not controllers:
         raise ParameterError("controllers = [] is invalid: allowed a non-empty list of controller names")
+    check_controllers(controllers)  # unknown or repeated names, before the grid's own checks
     keys = list(grid)
     for k in keys:
         check_key(k)
         values = grid[k]
         if isinstance(values, str | bytes) or not isinstance(values, Sequence) or len(values) == 0:
             raise ParameterError(f"grid key {k!r} = {values!r} is invalid: allowed a non-empty list of values")
+        bad = [v for v in values if isinstance(v, float) and not math.isfinite(v)]
+        if bad:  # no parameter takes one, and a record would hold it as null: refuse it, named, now
+            raise ParameterError(f"grid key {k!r} = {list(values)!r} is invalid: {bad[0]!r} is not a finite number")
     base_dict = config_to_dict(base)
     for k in keys:  # a grid key naming a fault the config lacks fails every case: refuse it once, now
         section, index, _ = parse_override_key(k)
