@@ -25,7 +25,6 @@ one-row fit (the earlier defaults) is scored on the same items with
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import sys
@@ -40,8 +39,8 @@ import numpy as np  # noqa: E402  (after the thread settings above)
 import scipy.optimize  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
+from hoist_mj.io_safe import write_json, write_text  # noqa: E402
 from hoist_mj.params import config_to_dict, load_config, with_overrides  # noqa: E402
-from hoist_mj.sim.signals import json_default  # noqa: E402
 from hoist_mj.studies import calibration as C  # noqa: E402
 
 #: Window offsets (s) of the table that shows how every Table 5 item moves with the reading.
@@ -281,8 +280,7 @@ def write_plant(base, values: dict, side: str, preload: float, path: Path, heade
             text = f'"{value}"' if isinstance(value, str) else repr(float(f"{float(value):.6g}"))
             lines.append(f"{key} = {text}  # {meta.get('unit', '-')}: {meta.get('doc', '')}")
         lines.append("")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text("\n".join(lines))
+    write_text(path, "\n".join(lines))
     load_config(path)  # it must read back
 
 
@@ -352,7 +350,7 @@ def main(argv=None) -> dict:
         print(f"exploring {args.explore} random plants ...", file=sys.stderr)
         result["explore"] = explore(base, args.explore, args.explore_seed)
     result["wall_time_s"] = time.perf_counter() - t0
-    (out / "calibration.json").write_text(json.dumps(result, indent=1, default=json_default))
+    write_json(out / "calibration.json", result, indent=1)
     if args.write:
         header = (f"Plant from scripts/calibrate.py (seed {args.seed}, popsize {args.popsize}, maxiter "
                   f"{args.maxiter}).\nObjective {final['objective']:.4g}; window offset "

@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
+from hoist_mj.io_safe import write_text
+
 OUT = Path(__file__).resolve().parents[1] / "examples" / "faults" / "survey_b.csv"
 
 
@@ -21,7 +23,7 @@ def main() -> None:
     y = lean + bow + scatter
     y[0] = y[-1] = 0.0
     lines = ["position_m,offset_m"] + [f"{a:.3f},{b:.6f}" for a, b in zip(z, y)]
-    OUT.write_text("\n".join(lines) + "\n")
+    write_text(OUT, "\n".join(lines) + "\n")
     print(f"wrote {OUT} ({z.size} points)")
 
 

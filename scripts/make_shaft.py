@@ -23,6 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+from hoist_mj.io_safe import write_text
+
 OUT = Path(__file__).resolve().parents[1] / "examples" / "shaft.toml"
 PITCH = 5.0
 TOP = 480.0  # last joint (m): below the end of travel, so the survey ends on the undisturbed guide
@@ -71,7 +73,7 @@ def main() -> None:
         for k, v in f.items():
             lines.append(f'{k} = "{v}"' if isinstance(v, str) else f"{k} = {v!r}")
         lines.append("")
-    OUT.write_text("\n".join(lines))
+    write_text(OUT, "\n".join(lines))
     print(f"wrote {OUT}: {len(faults)} faults")
 
 
