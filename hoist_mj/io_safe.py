@@ -125,6 +125,21 @@ def temporaries_in(folder: str | Path) -> list[Path]:
     return sorted(p for p in folder.iterdir() if p.is_file() and _TEMPORARY.match(p.name))
 
 
+def remove_dead_temporaries_in(folder: str | Path) -> list[Path]:
+    """Remove the temporaries in ``folder`` whose writing process no longer runs (one listing of the
+    folder, whatever the number of files); returns what was removed."""
+    removed = []
+    for p in temporaries_in(folder):
+        pid = int(_TEMPORARY.match(p.name).group("pid"))
+        if pid != os.getpid() and not _alive(pid):
+            try:
+                p.unlink()
+                removed.append(p)
+            except OSError:
+                pass
+    return removed
+
+
 def remove_stale_temporaries(path: Path) -> list[Path]:
     """Remove temporaries of ``path`` left by processes that no longer run; returns what was removed."""
     pattern = re.compile(re.escape(f".{path.stem}{_TMP_TAG}") + r"(\d+)" + re.escape(path.suffix) + "$")

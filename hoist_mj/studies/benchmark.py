@@ -259,12 +259,11 @@ class Store:
     """Finished evaluations by key, one JSON file each under ``out/cases`` (written atomically)."""
 
     def __init__(self, out: Path):
-        from hoist_mj.io_safe import remove_stale_temporaries
+        from hoist_mj.io_safe import remove_dead_temporaries_in
 
         self.dir = Path(out) / "cases"
         self.dir.mkdir(parents=True, exist_ok=True)
-        for p in self.dir.glob("*.json"):  # temporaries of writers that died (live ones' are kept)
-            remove_stale_temporaries(p)
+        remove_dead_temporaries_in(self.dir)  # of writers that died (a live run's are kept)
 
     def get(self, key: str) -> dict | None:
         path = self.dir / f"{key}.json"

@@ -70,3 +70,18 @@ def test_a_grid_value_that_is_no_number_or_a_repeated_controller_is_refused_befo
         sweep.make_cases(base, {"scenario.speed": [9.0, float("nan")]}, ["none"], plant="analytic")
     with pytest.raises(ParameterError, match=r"controller\(s\) 'none' named more than once"):
         sweep.make_cases(base, {"scenario.speed": [9.0]}, ["none", "none"], plant="analytic")
+
+
+def test_a_grid_key_naming_a_field_the_fault_lacks_is_refused_before_any_case():
+    with pytest.raises(ParameterError, match=r"grid key 'fault.amplitude' is invalid: faults\[0\] is a step fault, "
+                                             r"which has no 'amplitude'"):
+        sweep.make_cases(default_config(), {"fault.amplitude": [0.01]}, ["none"], plant="analytic")
+    # Varying the kind too is fine: the bump has a length.
+    assert len(sweep.make_cases(default_config(), {"fault.kind": ["bump"], "fault.length": [0.4]}, ["none"])) == 1
+
+
+def test_a_semicolon_separated_profile_is_refused_with_the_hint(tmp_path, toml):
+    (tmp_path / "s.csv").write_text("position_m;offset_m\n8,0\n9,0\n")
+    with pytest.raises(ParameterError, match=r"c\.toml: faults\[0\]: .*s\.csv, line 1: header 'position_m;offset_m' "
+                                             r"is invalid: allowed position_m,offset_m \(comma-separated"):
+        load_config(toml('[[faults]]\nkind = "profile"\nfile = "s.csv"\n'))

@@ -168,3 +168,20 @@ def test_outputs_are_strict_json_and_atomic(tmp_path, monkeypatch):
         store.write_json(tmp_path / "r.json", {"a": 2})
     assert json.loads((tmp_path / "r.json").read_text()) == {"a": None, "b": [None, 1.0]}
     assert [p.name for p in tmp_path.iterdir()] == ["r.json"]
+
+
+def test_a_dead_writers_temporaries_are_removed_a_live_ones_kept(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    from hoist_mj import io_safe
+
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True,
+                          text=True, check=True).stdout.strip()
+    stale, live = tmp_path / f".k1.tmp{dead}.json", tmp_path / f".k2.tmp{os.getppid()}.json"
+    record = tmp_path / "k3.json"
+    for p in (stale, live, record):
+        p.write_text("{}")
+    assert io_safe.remove_dead_temporaries_in(tmp_path) == [stale]
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([live.name, record.name])

@@ -41,7 +41,9 @@ def read_profile_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
     rows = list(csv.reader(text.splitlines()))
     if not rows or tuple(c.strip() for c in rows[0]) != HEADER:
         got = ",".join(rows[0]) if rows else "(empty file)"
-        raise ParameterError(f"{path}, line 1: header {got!r} is invalid: allowed {','.join(HEADER)}")
+        hint = (" (comma-separated: this file seems to use ';', as a spreadsheet set to a decimal comma saves "
+                "it)" if rows and ";" in got else "")
+        raise ParameterError(f"{path}, line 1: header {got!r} is invalid: allowed {','.join(HEADER)}{hint}")
     pos, off = [], []
     for line, row in enumerate(rows[1:], start=2):
         if not row or all(not c.strip() for c in row):

@@ -39,6 +39,7 @@ from hoist_mj.model.config_io import (
     read_toml,
     resolve_file_value,
 )
+from hoist_mj.model.faults import KINDS
 from hoist_mj.model.params import Config
 from hoist_mj.sim.plants import PLANTS, check_plant
 from hoist_mj.studies.cache_key import code_version, content_key, file_digests, files_read
@@ -105,6 +106,11 @@ class Case:
         return tuple(v for _, v in self.overrides)
 
 
+def field_names(kind: str) -> list[str]:
+    """The TOML fields of fault kind ``kind``."""
+    return [f.name for f in dataclasses.fields(KINDS[kind]) if f.metadata.get("toml", True)]
+
+
 def make_cases(base: Config, grid: dict[str, Sequence], controllers: Sequence[str],
                plant: str = "prototype") -> list[Case]:
     """The full product of ``grid`` (dotted key -> values, in order) and ``controllers``."""
@@ -122,10 +128,17 @@ def make_cases(base: Config, grid: dict[str, Sequence], controllers: Sequence[st
         if bad:  # no parameter takes one, and a record would hold it as null: refuse it, named, now
             raise ParameterError(f"grid key {k!r} = {list(values)!r} is invalid: {bad[0]!r} is not a finite number")
     base_dict = config_to_dict(base)
-    for k in keys:  # a grid key naming a fault the config lacks fails every case: refuse it once, now
-        section, index, _ = parse_override_key(k)
-        if section == "faults" and index >= len(base_dict["faults"]):
+    for k in keys:  # a grid key naming a fault (or a field) the config lacks fails every case: refuse it now
+        section, index, name = parse_override_key(k)
+        if section != "faults":
+            continue
+        if index >= len(base_dict["faults"]):
             raise ParameterError(f"grid key {k!r} is invalid: {fault_indices(len(base_dict['faults']))}")
+        kind = base_dict["faults"][index]["kind"]
+        kind_varied = any(parse_override_key(other)[1:] == (index, "kind") for other in keys)
+        if name != "kind" and not kind_varied and name not in field_names(kind):
+            raise ParameterError(f"grid key {k!r} is invalid: faults[{index}] is a {kind} fault, which has no "
+                                 f"{name!r}; allowed: {', '.join(field_names(kind))} (or vary faults.{index}.kind)")
     cases = []
     for combo in itertools.product(*(grid[k] for k in keys)):
         ov = tuple((k, normalise(k, v)) for k, v in zip(keys, combo, strict=True))
