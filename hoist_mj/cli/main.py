@@ -62,7 +62,8 @@ def _warn(args, warnings: list[str]) -> int:
 
 def _strict_arg(p) -> None:
     p.add_argument("--strict", action="store_true",
-                   help=f"exit with status {EXIT_WARNINGS} if a run warns (contact lost, end stop hit, energy runaway)")
+                   help=f"exit with status {EXIT_WARNINGS} if a run warns (contact lost, end stop hit, energy runaway, "
+                        "reductions undefined against a baseline at rest)")
 
 
 # --------------------------------------------------------------------------- analytic

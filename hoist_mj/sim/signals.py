@@ -65,8 +65,10 @@ class SimResult:
         path = Path(path)
         base = path.with_suffix("") if path.suffix in (".npz", ".json") else path
         npz = base.with_suffix(".npz")
+        if npz.is_dir():
+            raise InputFileError(f"result file {npz}: is a folder; allowed a .npz file written by SimResult.save")
         if not npz.is_file():
-            raise InputFileError(f"result file not found: {npz}")
+            raise InputFileError(f"result file {npz}: no such file")
         with np.load(npz) as data:
             signals = {k.split(":", 1)[1]: data[k] for k in data.files if k.startswith("signal:")}
             units = json.loads(str(data["units"]))

@@ -85,3 +85,14 @@ def test_a_semicolon_separated_profile_is_refused_with_the_hint(tmp_path, toml):
     with pytest.raises(ParameterError, match=r"c\.toml: faults\[0\]: .*s\.csv, line 1: header 'position_m;offset_m' "
                                              r"is invalid: allowed position_m,offset_m \(comma-separated"):
         load_config(toml('[[faults]]\nkind = "profile"\nfile = "s.csv"\n'))
+
+
+def test_a_folder_where_a_result_file_is_expected_is_called_a_folder(tmp_path):
+    from hoist_mj.errors import InputFileError
+    from hoist_mj.sim.signals import SimResult
+
+    (tmp_path / "run.npz").mkdir()
+    with pytest.raises(InputFileError, match=r"run\.npz: is a folder; allowed a \.npz file"):
+        SimResult.load(tmp_path / "run.npz")
+    with pytest.raises(InputFileError, match=r"gone\.npz: no such file"):
+        SimResult.load(tmp_path / "gone.npz")
