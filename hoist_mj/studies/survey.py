@@ -210,6 +210,11 @@ def run_survey(config: Config, out_dir: str | Path, controllers: list[str], plan
     plant_kind : ``"prototype"`` or ``"analytic"``.
     bin_length : length of shaft per point (m).
     """
+    from controllers import check_names
+
+    if isinstance(controllers, str) or not controllers:
+        raise ParameterError(f"controllers = {controllers!r} is invalid: allowed a non-empty list of controller names")
+    controllers = check_names(controllers)
     out = check_out_dir(out_dir, "out_dir")  # before the runs: a bad folder costs nothing
     bin_length = check_bin_length(bin_length, config, "bin_length")
     plant = plants.make_plant(config, plant_kind)

@@ -62,3 +62,12 @@ def test_survey_json_is_strict_and_a_full_disk_keeps_the_earlier_files(tmp_path,
         run_survey(cfg, tmp_path, ["none", "passive_on"], plant_kind="analytic")
     assert {n: (tmp_path / n).read_bytes() for n in before} == before  # the earlier good files, whole
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".survey")]  # and no temporary left
+
+
+@pytest.mark.parametrize("names, match", [([], "non-empty list"), ("none", "non-empty list"),
+                                          (["none", "none"], "named more than once"), (["nope"], "unknown")])
+def test_the_python_api_refuses_a_bad_controller_list_before_any_run(tmp_path, toml, no_runs, names, match):
+    from hoist_mj.errors import ParameterError
+
+    with pytest.raises(ParameterError, match=match):
+        run_survey(load_config(toml(SHORT)), tmp_path / "o", names, plant_kind="analytic")
