@@ -50,3 +50,10 @@ def test_bend_amplitude_elasticity_is_one_on_the_linear_model(tmp_path):
     assert entry["key"] == "faults.0.amplitude" and entry["unit"] == "m"
     assert entry["elasticity"] == pytest.approx(1.0, abs=1e-3)
     assert res.context["envelope_climb_s"] is None  # the step's sqrt(2 R h) / v has no meaning here
+
+
+@pytest.mark.parametrize("names, match", [(["m", "m"], "named more than once"), (["step_height"], "bend_amplitude"),
+                                          ([], "non-empty subset")])
+def test_a_bad_parameter_list_is_refused_naming_what_this_config_allows(names, match):
+    with pytest.raises(ParameterError, match=match):
+        sensitivity.make_cases(load_config(EXAMPLES / "bend.toml"), names)

@@ -130,6 +130,8 @@ def _check_parameters(names: Sequence[str] | None, config: Config) -> list[str]:
         note = fault_size_note(config)
         raise ParameterError(f"parameters {list(names)} is invalid: allowed a non-empty subset of "
                              f"{', '.join(allowed)}" + (f" ({note})" if note else ""))
+    if len(set(names)) != len(names):
+        raise ParameterError(f"parameters {list(names)} is invalid: a parameter named more than once")
     return list(names)
 
 
