@@ -18,16 +18,27 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-PACKAGES = ("hoist_mj", "controllers")
 WRITER = "hoist_mj/io_safe.py"
 
-#: (file, call) -> why it is not an output file.
+#: Why a write is not an output file -> the (file, call) pairs it covers (one of each group must exist: the
+#: kernel cache moves with the compiled engine's package).
 ALLOWED = {
-    ("hoist_mj/studies/sweep/folder.py", "open"): "the sweep folder's lock file (flock), never read as a result",
-    ("hoist_mj/kernels/cache.py", "write_text"): "numba's kernel-cache stamp (hash of the kernel sources), "
-                                                 "a cache file, not an output",
-    ("hoist_mj/studies/cache_key.py", "json.dumps"): "canonical text hashed into a cache key, never written",
+    "the sweep folder's lock file (flock), never read as a result": [("hoist_mj/studies/sweep/folder.py", "open")],
+    "numba's kernel-cache stamp (hash of the kernel sources), a cache file, not an output": [
+        ("hoist_mj/kernels/cache.py", "write_text"), ("hoist_kernels/cache.py", "write_text")],
+    "canonical text hashed into a cache key, never written": [("hoist_mj/studies/cache_key.py", "json.dumps")],
 }
+_ALLOWED_PAIRS = {pair for pairs in ALLOWED.values() for pair in pairs}
+
+
+def packages() -> list[str]:
+    """The project's packages: the top-level folders pyproject's ``[tool.setuptools.packages.find]`` includes."""
+    import tomllib
+
+    include = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]["find"]
+    return sorted({p.name for pattern in include["include"] for p in ROOT.glob(pattern.rstrip("*") + "*")
+                   if (p / "__init__.py").is_file()})
+
 
 _WRITE_ATTRS = {"write_text", "write_bytes", "savefig", "savez", "savez_compressed", "savetxt", "tofile"}
 _WRITE_FLAGS = {"O_WRONLY", "O_RDWR", "O_APPEND", "O_CREAT", "O_TRUNC"}
@@ -103,7 +114,7 @@ def raw_writes(source: str, rel: str) -> list[str]:
         target = _target(node)
         if name not in ("json.dump", "json.dumps") and isinstance(target, ast.Name) and target.id in tmps:
             continue  # into the temporary io_safe renames when complete
-        if (rel, name) in ALLOWED:
+        if (rel, name) in _ALLOWED_PAIRS:
             continue
         found.append(f"{rel}:{node.lineno}: {name}")
     return found
@@ -111,7 +122,8 @@ def raw_writes(source: str, rel: str) -> list[str]:
 
 def test_no_output_is_written_outside_io_safe():
     found = []
-    for pkg in PACKAGES:
+    assert {"hoist_mj", "controllers"} <= set(packages())
+    for pkg in packages():
         for path in sorted((ROOT / pkg).rglob("*.py")):
             rel = path.relative_to(ROOT).as_posix()
             if rel != WRITER:
@@ -141,11 +153,14 @@ def test_the_scan_catches_each_kind_of_raw_write(snippet, caught):
 
 def test_every_allowed_exception_still_exists():
     # A stale exception would silently allow the next raw write in that file.
-    for (rel, name), why in ALLOWED.items():
-        path = ROOT / rel
-        assert path.is_file(), f"{rel} is gone: drop its ALLOWED entry ({why})"
-        tree = ast.parse(path.read_text(encoding="utf-8"))
-        assert any(isinstance(n, ast.Call) and _call_name(n) == name for n in ast.walk(tree)), (rel, name)
+    for why, pairs in ALLOWED.items():
+        present = []
+        for rel, name in pairs:
+            path = ROOT / rel
+            if path.is_file():
+                tree = ast.parse(path.read_text(encoding="utf-8"))
+                present += [rel for n in ast.walk(tree) if isinstance(n, ast.Call) and _call_name(n) == name]
+        assert present, f"no file of {pairs} makes that call any more: drop its ALLOWED entry ({why})"
 
 
 def test_outputs_are_strict_json_and_atomic(tmp_path, monkeypatch):
