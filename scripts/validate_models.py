@@ -15,6 +15,7 @@ import sys
 
 from hoist_mj.params import load_config
 from hoist_mj.studies.validate import run_validation
+from hoist_mj.views.validation_figures import write_figures
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -22,7 +23,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--config", default=None, help="TOML configuration (default: built-in defaults)")
     ap.add_argument("--out", default="out/validation", help="output directory (default: %(default)s)")
     args = ap.parse_args(argv)
-    report = run_validation(load_config(args.config), args.out)
+    runs: dict = {}
+    report = run_validation(load_config(args.config), args.out, keep_results=runs)
+    write_figures(report, runs["analytic"], runs["prototype"], args.out)
     summary = {k: {m: report[k][m] for m in ("nrmse", "peak_error", "freq_analytic_hz", "freq_prototype_hz")}
                for k in ("displacement", "acceleration")}
     summary.update(contact_lost=report["contact_lost"], min_roller_force_n=report["min_roller_force_n"],

@@ -322,7 +322,14 @@ def test_validate_strict_exits_3_when_it_passes_with_warnings(tmp_path, monkeypa
     from hoist_mj.studies import validate
 
     report = {"pass": True, "warnings": ["prototype: contact lost: shoe 3 off its guide from t = 0.507 s for 0.019 s"]}
-    monkeypatch.setattr(validate, "run_validation", lambda cfg, out, keep_results=None: report)
+    from hoist_mj.views import validation_figures
+
+    def fake_validation(cfg, out, keep_results=None):
+        keep_results.update(analytic=None, prototype=None)
+        return report
+
+    monkeypatch.setattr(validate, "run_validation", fake_validation)
+    monkeypatch.setattr(validation_figures, "write_figures", lambda report, analytic, prototype, out: [])
     assert main(["validate", "--out", str(tmp_path), "--json", "--strict"]) == 3
     assert main(["validate", "--out", str(tmp_path), "--json"]) == 0
     assert "warning: prototype: contact lost: shoe 3" in capsys.readouterr().err

@@ -77,8 +77,11 @@ def test_same_controller_on_both_plants_gives_the_same_metrics():
 
 
 def test_compare_writes_summary_and_figures(tmp_path):
+    from hoist_mj.views.compare_figures import write_figures
+
     cfg = with_overrides(one_row_config(), {"scenario.duration": 2.5})
     summary, results = compare(cfg, tmp_path, ["none", "passive_on", "fuzzy_skyhook"], plant_kind="analytic")
+    write_figures(results, cfg, tmp_path)
     data = json.loads((tmp_path / "summary.json").read_text())
     rows = data["controllers"]
     assert set(rows) == {"none", "passive_on", "fuzzy_skyhook"}

@@ -222,8 +222,12 @@ def test_validation_targets_user_scenarios(cfg, name):
 
 
 def test_run_validation_writes_outputs(tmp_path, cfg):
+    from hoist_mj.views.validation_figures import write_figures
+
     c = with_overrides(cfg, {"scenario.duration": 1.6})
-    report = validate.run_validation(c, tmp_path)
+    runs: dict = {}
+    report = validate.run_validation(c, tmp_path, keep_results=runs)
+    write_figures(report, runs["analytic"], runs["prototype"], tmp_path)
     for f in ("displacement.png", "acceleration.png", "validation.json"):
         assert (tmp_path / f).stat().st_size > 0
     for key in ("displacement", "acceleration"):

@@ -98,10 +98,13 @@ def test_comparison_is_a_pure_function_of_the_saved_table(study):
     assert "Hz shoe mode" not in text and "see what makes the peak" in text
 
 
-def test_figures_written(study):
+def test_figures_drawn_from_the_result(study, tmp_path):
+    from hoist_mj.views.sensitivity_figures import write_figures
+
     _, res = study
-    assert [f.name for f in res.figures] == ["fig08_sensitivity.png", "fig08_sensitivity_normalized.png"]
-    assert all(f.stat().st_size > 10_000 for f in res.figures)
+    figures = write_figures(res.table, tmp_path)
+    assert [f.name for f in figures] == ["fig08_sensitivity.png", "fig08_sensitivity_normalized.png"]
+    assert all(f.stat().st_size > 10_000 for f in figures)
 
 
 def test_elasticity_of_a_power_law_is_its_exponent():

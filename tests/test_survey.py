@@ -31,7 +31,11 @@ def short_shaft():
 
 
 def test_survey_writes_csv_figure_and_summary(tmp_path, short_shaft):
-    doc = run_survey(short_shaft, tmp_path, ["none", "passive_on"], plant_kind="analytic")
+    from hoist_mj.views.survey_figure import plot
+
+    survey = run_survey(short_shaft, tmp_path, ["none", "passive_on"], plant_kind="analytic")
+    doc = survey.doc
+    plot(survey.table, survey.controllers, short_shaft, tmp_path / "survey.png")
     rows = list(csv.DictReader((tmp_path / "survey.csv").read_text().splitlines()))
     assert len(rows) == 40 and set(rows[0]) == {"position_m", "none_peak_acc_m_s2", "none_peak_roller_force_n",
                                                "passive_on_peak_acc_m_s2", "passive_on_peak_roller_force_n"}

@@ -1,7 +1,6 @@
 """The sweep engine: grids, executors, streaming records, resume, failures."""
 
 import argparse
-import io
 import json
 import os
 import signal
@@ -258,28 +257,7 @@ def test_dask_worker_killed_mid_sweep_loses_no_case(small_cases, serial_table, t
     assert _table(tmp_path) == serial_table
 
 
-# --------------------------------------------------------------------------- progress, command
-def test_progress_bar_counts_failures_and_estimates_time_left_from_this_session():
-    buf = io.StringIO()
-    bar = sweep.progress_bar("sweep", total=4, done=1, stream=buf)
-    assert "1/4 cases, 0 failed" in buf.getvalue()
-    bar.start_t -= 2.0  # as if the one case run in this session took 2 s
-    bar.last_print_t = bar.start_t
-    sweep.engine._advance(bar, failed=True)
-    last = buf.getvalue().split("\r")[-1]
-    assert "2/4 cases, 1 failed" in last
-    # 1 case in 2 s (the resumed one does not count), 2 left: 4 s.
-    assert "<00:04]" in last
-    bar.close()
-
-
-def test_progress_bar_is_silent_off_a_terminal(capsys):
-    bar = sweep.progress_bar("sweep", total=2)  # stderr is captured here: not a terminal
-    sweep.engine._advance(bar, failed=False)
-    bar.close()
-    assert capsys.readouterr().err == ""
-
-
+# --------------------------------------------------------------------------- command
 def _parser():
     p = argparse.ArgumentParser()
     p.add_argument("--config")

@@ -8,6 +8,7 @@ import time
 
 from hoist_mj.errors import ParameterError
 from hoist_mj.io_safe import check_out_dir, dumps, write_json, write_text
+from hoist_mj.progress import progress_bar
 from hoist_mj.studies.benchmark import LEADERBOARDS
 from hoist_mj.studies.metrics import pct_text
 
@@ -81,10 +82,8 @@ def _markdown(board: dict) -> str:
 
 
 def cmd_benchmark(args) -> int:
-    from tqdm import tqdm
-
     import controllers
-    from hoist_mj.cli.main import _config, _controller_names
+    from hoist_mj.cli.common import controller_names, load_args_config
     from hoist_mj.cli.sweep_cmd import spec_from_args
     from hoist_mj.model.config_io import config_to_dict
     from hoist_mj.sim.plants import check_plant
@@ -100,12 +99,12 @@ def cmd_benchmark(args) -> int:
         raise ParameterError(f"--leaderboards {args.leaderboards!r} is invalid: allowed a comma-separated list of "
                              f"{', '.join(LEADERBOARDS)}")
     check_plant(args.plant)
-    names = _controller_names(args.controllers, "--controllers") if args.controllers else list(controllers.NAMES)
+    names = controller_names(args.controllers, "--controllers") if args.controllers else list(controllers.NAMES)
     if not 0 <= args.seed <= MAX_SEED - len(names):
         raise ParameterError(f"--seed {args.seed} is invalid: allowed an integer from 0 to {MAX_SEED - len(names)} "
                              f"(controller i is tuned with seed + i; the tuner takes 0 to 2**32 - 1)")
     spec = spec_from_args(args)  # a bad --workers is refused before --out is created
-    base = _config(args)
+    base = load_args_config(args)
     scen = load_scenarios(args.scenarios, base=config_to_dict(base))
     for where in hardware_given(args.scenarios, base):
         print(f"hoist-mj benchmark: warning: {where} sets [damper] or [sensors]: each leaderboard replaces them "
@@ -124,7 +123,7 @@ def cmd_benchmark(args) -> int:
                 list(ex.run_pending())
             return [f.result() for f in futs]
 
-        bar = tqdm(total=per_board * len(labels), unit="run", desc="benchmark", disable=None)
+        bar = progress_bar("benchmark", per_board * len(labels), unit="run", count_failures=False)
         try:
             for label in labels:
                 board = run_benchmark(names, scen, args.budget, out / label, plant=args.plant, map_fn=map_fn,

@@ -15,55 +15,21 @@ import traceback
 from pathlib import Path
 
 from hoist_mj import __version__
+from hoist_mj.cli.common import EXIT_WARNINGS  # noqa: F401 (the names the command modules used to import from here)
+from hoist_mj.cli.common import common_args as _common
+from hoist_mj.cli.common import controller_names as _controller_names
+from hoist_mj.cli.common import dump as _dump
+from hoist_mj.cli.common import load_args_config as _config
+from hoist_mj.cli.common import one_controller as _one_controller
+from hoist_mj.cli.common import out_dir as _out_dir
+from hoist_mj.cli.common import plant_arg as _plant_arg
+from hoist_mj.cli.common import rerun_arg as _rerun_arg
+from hoist_mj.cli.common import rerun_path as _rerun_path
+from hoist_mj.cli.common import strict_arg as _strict_arg
+from hoist_mj.cli.common import warn as _warn
 from hoist_mj.errors import ParameterError, UserError
-from hoist_mj.io_safe import check_out_dir, check_out_file, dumps, write_json
-from hoist_mj.model.config_io import load_config
-from hoist_mj.sim.plants import PLANTS
-
-
-def _common(p: argparse.ArgumentParser, out_default: str) -> None:
-    p.add_argument("--config", metavar="FILE", help="TOML file overriding the built-in defaults")
-    p.add_argument("--out", metavar="DIR", default=out_default, help=f"output folder (default: {out_default})")
-    p.add_argument("--json", action="store_true", help="print one JSON object instead of tables")
-
-
-def _config(args):
-    return load_config(args.config)
-
-
-def _out_dir(args) -> Path:
-    """The ``--out`` folder, created and checked writable before any work starts."""
-    return check_out_dir(args.out, "--out")
-
-
-def _rerun_path(args) -> Path | None:
-    """The ``--rerun`` file, checked (a .rrd name in a writable folder) before any work starts."""
-    if args.rerun is None:
-        return None
-    from hoist_mj.views.recording import check_exaggeration
-    check_exaggeration(args.exaggeration)
-    return check_out_file(args.rerun, "--rerun", (".rrd",))
-
-
-def _dump(obj) -> str:
-    return dumps(obj)
-
-
-#: Exit status of a run that finished but whose events carry warnings, under ``--strict``.
-EXIT_WARNINGS = 3
-
-
-def _warn(args, warnings: list[str]) -> int:
-    """Print each warning as one ``warning:`` line on stderr; the exit status they mean (0, or 3 under --strict)."""
-    for w in warnings:
-        print(f"hoist-mj {args.command}: warning: {w}", file=sys.stderr)
-    return EXIT_WARNINGS if warnings and getattr(args, "strict", False) else 0
-
-
-def _strict_arg(p) -> None:
-    p.add_argument("--strict", action="store_true",
-                   help=f"exit with status {EXIT_WARNINGS} if a run warns (contact lost, end stop hit, energy runaway, "
-                        "reductions undefined against a baseline at rest)")
+from hoist_mj.io_safe import check_out_dir, check_out_file, write_json
+from hoist_mj.progress import Progress
 
 
 # --------------------------------------------------------------------------- analytic
@@ -125,59 +91,6 @@ def cmd_damper(args) -> int:
     return 0
 
 
-# --------------------------------------------------------------------------- progress
-class Progress:
-    """A one-line progress bar with time left, on stderr; silent when stderr is not a terminal."""
-
-    def __init__(self, label: str, enabled: bool = True):
-        import time
-        self.label, self._t0, self._time = label, time.perf_counter(), time.perf_counter
-        self.enabled = enabled and sys.stderr.isatty()
-
-    def __call__(self, done: int, total: int) -> None:
-        if not self.enabled or total <= 0:
-            return
-        frac = min(done / total, 1.0)
-        elapsed = self._time() - self._t0
-        left = elapsed * (1 - frac) / frac if frac > 0 else float("nan")
-        bar = "#" * int(30 * frac)
-        sys.stderr.write(f"\r{self.label} [{bar:30s}] {100 * frac:5.1f}%  {left:5.0f} s left ")
-        sys.stderr.flush()
-        if done >= total:
-            self.close()
-
-    def close(self) -> None:
-        if self.enabled:
-            sys.stderr.write("\n")
-            self.enabled = False
-
-
-def _controller_names(text: str | None, flag: str) -> list[str]:
-    """The controllers of a comma-separated list (``None``: all of them); an empty list or name is refused."""
-    from controllers import NAMES, check_names
-    if text is None:
-        return list(NAMES)
-    names = [n.strip() for n in text.split(",")]
-    if not any(names):
-        raise ParameterError(f"{flag} {text!r} names no controller: allowed a comma-separated list of "
-                             f"{', '.join(NAMES)} (or leave {flag} out for all of them)")
-    if not all(names):
-        raise ParameterError(f"{flag} {text!r} has an empty name between commas: allowed a comma-separated list of "
-                             f"{', '.join(NAMES)}")
-    return check_names(names)
-
-
-def _one_controller(text: str, command: str) -> str:
-    """The one controller ``command`` runs (``--controller NAME``)."""
-    from controllers import NAMES, check_names
-    if "," in text:
-        raise ParameterError(f"--controller {text!r}: {command} runs one controller; allowed one of "
-                             f"{', '.join(NAMES)} (to run several, use: hoist-mj compare --controllers {text})")
-    if not text.strip():
-        raise ParameterError(f"--controller {text!r} is empty: allowed one of {', '.join(NAMES)}")
-    return check_names([text.strip()])[0]
-
-
 # --------------------------------------------------------------------------- compare / simulate
 def cmd_compare(args) -> int:
     from hoist_mj.studies.compare import compare, format_table
@@ -191,6 +104,9 @@ def cmd_compare(args) -> int:
     bar = Progress(f"compare ({args.plant})", enabled=not args.json)
     summary, results = compare(cfg, out, names, plant_kind=args.plant, progress=bar)
     bar.close()
+    from hoist_mj.views.compare_figures import write_figures
+
+    summary["figures"] = [str(p) for p in write_figures(results, cfg, out)]
     if rerun:
         from hoist_mj.views.recording import write_recording
         summary["recording"] = str(write_recording(results, cfg, rerun, args.exaggeration))
@@ -236,17 +152,6 @@ def cmd_simulate(args) -> int:
     return status
 
 
-def _rerun_arg(p) -> None:
-    p.add_argument("--rerun", metavar="FILE.rrd", help="also write a rerun recording of the run(s)")
-    p.add_argument("--exaggeration", type=float, default=50.0,
-                   help="lateral exaggeration of the 3D view in the recording (default 50; time series stay true)")
-
-
-def _plant_arg(p) -> None:
-    p.add_argument("--plant", choices=PLANTS, default="prototype",
-                   help="the MuJoCo prototype (default) or the analytic state-space model")
-
-
 def _compare_args(p) -> None:
     _plant_arg(p)
     _rerun_arg(p)
@@ -269,6 +174,9 @@ def cmd_validate(args) -> int:
     rerun = _rerun_path(args)
     runs: dict = {}
     report = run_validation(cfg, out, keep_results=runs)
+    from hoist_mj.views.validation_figures import write_figures
+
+    report["figures"] = [p.name for p in write_figures(report, runs["analytic"], runs["prototype"], out)]
     if rerun:
         from hoist_mj.views.recording import write_recording
         report["recording"] = str(write_recording(runs, cfg, rerun, args.exaggeration))
@@ -346,20 +254,8 @@ def _render_args(p) -> None:
 
 
 def cmd_figures(args) -> int:
-    from hoist_mj.views.figures import make_all
-
-    cfg = _config(args)
-    out = _out_dir(args)
-    bar = Progress("figures", enabled=not args.json)
-    info = make_all(cfg, out, plant=args.plant, progress=bar)
-    bar.close()
-    if args.json:
-        print(_dump(info))
-        return 0
-    print(f"Wrote {len(info['figures'])} figures and the gallery {info['gallery']}")
-    if info["missing"]:
-        print("Missing: " + ", ".join(info["missing"]))
-    return 0 if not info["missing"] else 1
+    from hoist_mj.cli.figures_cmd import cmd_figures
+    return cmd_figures(args)
 
 
 def cmd_sweep(args) -> int:
@@ -435,8 +331,12 @@ def cmd_survey(args) -> int:
     _out_dir(args)
     bar = Progress(f"survey ({args.plant})", enabled=not args.json)
     title = f"Shaft survey: {args.config or 'default scenario'} ({args.plant})"
-    doc = run_survey(cfg, args.out, names, plant_kind=args.plant, bin_length=args.bin, title=title, progress=bar)
+    survey = run_survey(cfg, args.out, names, plant_kind=args.plant, bin_length=args.bin, progress=bar)
     bar.close()
+    from hoist_mj.views.survey_figure import plot
+
+    doc = survey.doc
+    doc["files"].append(str(plot(survey.table, names, cfg, Path(args.out) / "survey.png", title)))
     if args.json:
         print(_dump(doc))
         return 0

@@ -77,6 +77,9 @@ def cmd_sensitivity(args) -> int:
                               progress=not args.json)
     except KeyboardInterrupt:
         return interrupted("sensitivity", out)
+    from hoist_mj.views.sensitivity_figures import write_figures
+
+    figures = write_figures(res.table, out)
     failures = res.sweep.failed
     status = exit_status(len(failures), len(res.sweep.warned), getattr(args, "strict", False))
     print_warnings(res.sweep.warned)
@@ -86,7 +89,7 @@ def cmd_sensitivity(args) -> int:
                           "failures": [{"case": dict(r["overrides"]), "error": r["error"]} for r in failures],
                           "warnings": [{"case": dict(r["overrides"]), "warning": r["warnings"]}
                                        for r in res.sweep.warned],
-                          "figures": [str(f) for f in res.figures]}))
+                          "figures": [str(f) for f in figures]}))
         return status
     print(f"One-at-a-time sensitivity of the first-impact peak acceleration, {args.plant} plant, no control")
     print(f"  {len(res.sweep.cases)} runs ({len(res.sweep.executed)} run now, {len(res.sweep.skipped)} resumed), "
@@ -101,5 +104,5 @@ def cmd_sensitivity(args) -> int:
     for r in failures:
         print(f"  failed: {dict(r['overrides'])}: {r['error']}")
     print(f"Wrote {out}/sensitivity.json, sensitivity_summary.json, results.csv, "
-          + ", ".join(f.name for f in res.figures))
+          + ", ".join(f.name for f in figures))
     return status

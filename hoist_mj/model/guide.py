@@ -19,21 +19,12 @@ import numpy as np
 from hoist_mj.model.faults import Fault, GuideProfile, guide_profile, profiles
 from hoist_mj.model.motion import HoistCycle
 from hoist_mj.model.params import Config, HoistParams, Scenario
-
-#: Guide of each shoe, shoes 1..4.
-SHOE_SIDES = ("A", "B", "A", "B")
-#: +1 where a positive buffer deflection means the shoe moved in +x (side A).
-SIDE_SIGN = {"A": 1.0, "B": -1.0}
+from hoist_mj.model.shoes import SHOE_SIDES, SIDE_SIGN, shoe_side_signs  # noqa: F401 (re-exported)
 
 
 def shoe_heights(hoist: HoistParams) -> np.ndarray:
     """Height of each shoe's roller centre relative to the centre of mass (m)."""
     return np.array([-hoist.l_h1, -hoist.l_h1, hoist.l_h2, hoist.l_h2])
-
-
-def shoe_side_signs() -> np.ndarray:
-    """Per shoe: +1 on side A, -1 on side B (the direction a face pushes in x)."""
-    return np.array([SIDE_SIGN[s] for s in SHOE_SIDES])
 
 
 def guide_profiles(hoist: HoistParams, scenario: Scenario) -> dict[str, GuideProfile]:

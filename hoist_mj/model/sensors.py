@@ -64,6 +64,7 @@ import numpy as np
 from hoist_mj.model.fields import check_positive, value_error
 from hoist_mj.model.fields import param as _f
 from hoist_mj.model.fields import validate_numbers as _validate_numbers
+from hoist_mj.model.shoes import shoe_side_signs
 
 VELOCITY_SOURCES = ("true", "estimated")
 #: Standard normals drawn per tick: CoM accelerometer, 4 shoe accelerometers, 4 stroke sensors.
@@ -160,8 +161,6 @@ class Sensors:
         self._alpha = math.exp(-wc * period)
         self._g = -math.expm1(-wc * period) / wc
         self._beta = math.exp(-2.0 * math.pi * params.rate_lowpass_hz * period)
-        from hoist_mj.model.guide import shoe_side_signs  # here: guide imports the parameters, which import this
-
         self._neg_side = -shoe_side_signs()
         self.reset()
 

@@ -2,8 +2,9 @@
 
 ``compare(config, out_dir)`` runs each controller through the co-simulation
 loop, writes each run (``<name>.npz`` + ``.json``) as soon as it finishes,
-then ``summary.json`` and the figures (displacement, acceleration, currents:
-the paper's Figs 18-20).
+then ``summary.json``.  The figures (displacement, acceleration, currents: the
+paper's Figs 18-20) are drawn from the results by
+:func:`hoist_mj.views.compare_figures.write_figures`.
 """
 
 from __future__ import annotations
@@ -18,7 +19,6 @@ from hoist_mj.sim import loop, plants
 from hoist_mj.sim.events import event_names, run_warnings
 from hoist_mj.sim.signals import SimResult
 from hoist_mj.studies.metrics import PAPER_TABLE5, UNITS, pct_text, reductions, summarize, undefined_reductions_warning
-from hoist_mj.views import plots
 
 
 def compare(config: Config, out_dir: Path | None = None, controllers=NAMES, plant_kind: str = "prototype",
@@ -57,18 +57,7 @@ def compare(config: Config, out_dir: Path | None = None, controllers=NAMES, plan
         summary["residuals"] = residuals(summary)
     if out is not None:
         write_json(out / "summary.json", summary)
-        summary["figures"] = [str(p) for p in write_figures(results, config, out)]
     return summary, results
-
-
-def write_figures(results: dict[str, SimResult], config: Config, out: Path) -> list[Path]:
-    figs = [plots.displacement(results, config, out / "fig18_displacement.png"),
-            plots.acceleration(results, config, out / "fig19_acceleration.png")]
-    for name, res in results.items():
-        if name != "none":
-            figs.append(plots.currents(res, config, out / f"fig20_currents_{name}.png",
-                                       title=f"Damper currents, {name}"))
-    return figs
 
 
 def format_table(summary: dict) -> str:

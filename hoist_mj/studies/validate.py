@@ -34,7 +34,6 @@ from hoist_mj.sim import analytic as analytic_model
 from hoist_mj.sim import prototype
 from hoist_mj.sim.events import run_warnings
 from hoist_mj.studies.metrics import ZERO_BASELINE, check_window
-from hoist_mj.views.plots import save_figure
 
 TARGETS = {
     "displacement": {"nrmse": 0.02, "peak_error": 0.10, "freq_error": 0.01},
@@ -181,46 +180,23 @@ def _differences(config: Config, analytic, proto) -> dict:
     }
 
 
-def _plot(path: Path, t, ref, test, label: str, unit: str, window: tuple[float, float], title: str) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(2, 1, figsize=(9, 6.5))
-    t0 = window[0] - 0.05
-    zoom = (t >= t0) & (t <= window[0] + 0.4)
-    for ax, sel, sub in ((axes[0], slice(None), "whole run"), (axes[1], zoom, "first impact")):
-        ax.plot(t[sel], ref[sel], label="analytic (linear state space)", lw=1.4)
-        ax.plot(t[sel], test[sel], "--", label="prototype (MuJoCo)", lw=1.1)
-        ax.set_xlabel("time (s)")
-        ax.set_ylabel(f"{label} ({unit})")
-        ax.set_title(f"{title}: {sub}", fontsize=10)
-        ax.grid(alpha=0.3)
-    axes[0].legend(loc="upper right", fontsize=8)
-    save_figure(fig, path, dpi=110)
-
-
 def run_validation(config: Config, out_dir, keep_results: dict | None = None) -> dict:
-    """Run both models, write ``displacement.png``, ``acceleration.png`` and
-    ``validation.json`` into ``out_dir`` and return the validation dict.
+    """Run both models, write ``validation.json`` into ``out_dir`` and return the validation dict.
+
+    The overlays (the paper's Figs 6-7) are drawn from the report and the runs
+    by :func:`hoist_mj.views.validation_figures.write_figures`.
 
     Parameters
     ----------
     config : hoist, fault and scenario (no damper force is applied).
     out_dir : directory for the outputs (created if missing).
+    keep_results : a dict to receive the two runs (``analytic``, ``prototype``).
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     report, analytic, proto = compare(config)
     if keep_results is not None:  # the caller wants the runs too (e.g. for a recording)
         keep_results.update(analytic=analytic, prototype=proto)
-    window = tuple(report["impact_window_s"])
-    titles = {"displacement": "Container lateral displacement at the CoM (cf. paper Fig 6)",
-              "acceleration": "Container lateral acceleration at the CoM (cf. paper Fig 7)"}
-    for key, (name, unit) in SIGNALS.items():
-        _plot(out / f"{key}.png", analytic.t, analytic[name], proto[name], key, unit, window, titles[key])
-    report["figures"] = [f"{key}.png" for key in SIGNALS]
     write_json(out / "validation.json", report)
     return report
 

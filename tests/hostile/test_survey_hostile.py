@@ -42,7 +42,7 @@ def test_a_file_as_the_output_folder_is_refused_before_any_run(tmp_path, toml, c
 
 @pytest.mark.parametrize("bin_", [0.01, 1.0, 7.0])
 def test_the_metres_in_the_bands_add_up_to_the_travel(tmp_path, toml, bin_):
-    doc = run_survey(load_config(toml(SHORT)), tmp_path, ["none"], plant_kind="analytic", bin_length=bin_)
+    doc = run_survey(load_config(toml(SHORT)), tmp_path, ["none"], plant_kind="analytic", bin_length=bin_).doc
     assert sum(doc["controllers"]["none"]["metres_per_band"].values()) == pytest.approx(22.5, rel=1e-12)
     assert doc["travel_m"] == [0.0, 22.5]
 

@@ -19,7 +19,6 @@ from hoist_mj.studies.sensitivity.engine import (
     make_cases,
     parameters_for,
     range_elasticity,
-    ranking,
     run_sensitivity,
     study_context,
     tabulate,
@@ -31,6 +30,7 @@ from hoist_mj.studies.sensitivity.paper import (
     TIE_TOLERANCE,
     compare_with_paper,
     peak_mechanism,
+    ranking,
     reason,
 )
 

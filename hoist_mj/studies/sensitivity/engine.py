@@ -36,6 +36,7 @@ from hoist_mj.io_safe import write_json
 from hoist_mj.model.config_io import config_to_dict, parse_override_key
 from hoist_mj.model.params import Config
 from hoist_mj.studies import sweep
+from hoist_mj.studies.sensitivity.paper import compare_with_paper, peak_mechanism
 
 #: name in sensitivity.json -> (override key, unit, description), on the default config (a step).
 PARAMETERS = {
@@ -205,12 +206,6 @@ def range_elasticity(values: Sequence[float], peaks: Sequence[float | None]) -> 
     return math.log(p2 / p1) / math.log(v2 / v1)
 
 
-def ranking(table: dict) -> list[str]:
-    """Parameters with a finite elasticity, most sensitive (largest |E|) first."""
-    finite = [n for n in table if math.isfinite(table[n]["elasticity"])]
-    return sorted(finite, key=lambda n: -abs(table[n]["elasticity"]))
-
-
 def study_context(config: Config, table: dict) -> dict:
     """Numbers the comparison with the paper quotes, all computed (SI units; ``None`` where unavailable).
 
@@ -245,7 +240,6 @@ class SensitivityResult:
     table: dict  # the content of sensitivity.json
     sweep: sweep.SweepResult
     comparison: list[dict]
-    figures: list[Path]
     context: dict = field(default_factory=dict)  # numbers the comparison quotes (study_context)
 
 
@@ -279,8 +273,11 @@ def tabulate(config: Config, per: dict[str, list[tuple[float, sweep.Case]]],
 def run_sensitivity(config: Config, out: str | Path, *, parameters: Sequence[str] | None = None,
                     factors: Sequence[float] = FACTORS, plant: str = "prototype",
                     spec: sweep.ExecutorSpec | None = None, resume: bool = False, retry_failed: bool = False,
-                    force: bool = False, progress: bool = True, figures: bool = True) -> SensitivityResult:
-    """Run the one-at-a-time study and write ``sensitivity.json``, the figures and ``results.csv``.
+                    force: bool = False, progress: bool = True) -> SensitivityResult:
+    """Run the one-at-a-time study and write ``sensitivity.json``, ``sensitivity_summary.json`` and ``results.csv``.
+
+    The Fig 8 analogues are drawn from the result by
+    :func:`hoist_mj.views.sensitivity_figures.write_figures` (``result.table``).
 
     Parameters
     ----------
@@ -291,10 +288,7 @@ def run_sensitivity(config: Config, out: str | Path, *, parameters: Sequence[str
     plant : ``"prototype"`` (the paper's choice) or ``"analytic"``.
     spec, resume, retry_failed, force, progress : as :func:`hoist_mj.studies.sweep.run_sweep` (so a
         folder holding finished runs is refused unless ``resume`` or ``force``).
-    figures : also draw the Fig 8 analogues (:mod:`hoist_mj.views.sensitivity_figures`).
     """
-    from hoist_mj.studies.sensitivity.paper import compare_with_paper, peak_mechanism
-
     out = Path(out)
     cases, per = make_cases(config, parameters, factors, plant)
     keys = [parameters_for(config)[n][0] for n in per]
@@ -314,9 +308,4 @@ def run_sensitivity(config: Config, out: str | Path, *, parameters: Sequence[str
     # sensitivity.json holds exactly {parameter: {...}}; the context goes beside it.
     write_json(out / "sensitivity.json", table, indent=1)
     write_json(out / "sensitivity_summary.json", doc, indent=1)
-    figs = []
-    if figures:
-        from hoist_mj.views.sensitivity_figures import write_figures
-
-        figs = write_figures(table, out)
-    return SensitivityResult(table, res, comparison, figs, context)
+    return SensitivityResult(table, res, comparison, context)

@@ -11,8 +11,6 @@ from __future__ import annotations
 
 import math
 
-from hoist_mj.studies.sensitivity.engine import ranking
-
 #: The paper's findings (its Fig 8 and text), as checked by :func:`compare_with_paper`.
 PAPER_FINDINGS = (
     "a heavier container gives a lower impact acceleration",
@@ -26,6 +24,12 @@ TIE_TOLERANCE = 0.05
 MARKS = {True: "agrees", False: "differs", "partly": "partly agrees", None: "n/a"}
 #: Parameters whose effect is the shoe mode's overshoot (:func:`peak_mechanism`).
 _SHOE_MODE = "the index is the shoe mode's overshoot (see what makes the peak)"
+
+
+def ranking(table: dict) -> list[str]:
+    """Parameters with a finite elasticity, most sensitive (largest |E|) first."""
+    finite = [n for n in table if math.isfinite(table[n]["elasticity"])]
+    return sorted(finite, key=lambda n: -abs(table[n]["elasticity"]))
 
 
 def peak_mechanism(context: dict) -> str:

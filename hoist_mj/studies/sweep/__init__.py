@@ -12,6 +12,7 @@ The package in the order the data flows:
 The figure is :mod:`hoist_mj.views.sweep_heatmap`, the command :mod:`hoist_mj.cli.sweep_cmd`.
 """
 
+from hoist_mj.progress import progress_bar
 from hoist_mj.studies.sweep.cases import (
     RECORD_VERSION,
     Case,
@@ -23,7 +24,7 @@ from hoist_mj.studies.sweep.cases import (
     normalise,
     unit_of,
 )
-from hoist_mj.studies.sweep.engine import BASELINE, SweepResult, baseline_reductions, progress_bar, run_case, run_sweep
+from hoist_mj.studies.sweep.engine import BASELINE, SweepResult, baseline_reductions, run_case, run_sweep
 from hoist_mj.studies.sweep.events import WARNING_EVENTS, run_warnings, warning_text
 from hoist_mj.studies.sweep.executors import ExecutorSpec, SerialExecutor, executor, warm_up
 from hoist_mj.studies.sweep.store import (

@@ -31,17 +31,15 @@ import concurrent.futures as cf
 import contextlib
 import os
 import socket
-import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from tqdm import tqdm
-
 from hoist_mj.errors import OutputError
 from hoist_mj.model.config_io import config_from_dict, with_overrides
+from hoist_mj.progress import advance, progress_bar
 from hoist_mj.studies.sweep import folder, store
 from hoist_mj.studies.sweep.cases import Case, code_version
 from hoist_mj.studies.sweep.events import run_warnings, warning_text
@@ -115,28 +113,6 @@ def baseline_reductions(cases: Sequence[Case], records: dict[str, dict]) -> dict
         if r and r["status"] != "failed" and b is not None:
             out[c.key] = reductions(r["metrics"], b)
     return out
-
-
-# --------------------------------------------------------------------------- progress
-def progress_bar(label: str, total: int, done: int = 0, *, enabled: bool = True, stream=None) -> tqdm:
-    """``label |####      | 12/40 cases, 1 failed [00:10<00:25]`` on stderr, drawn only on a terminal.
-
-    ``done`` cases (resumed) count towards the bar but not towards the rate,
-    so the time left is extrapolated from the cases run in this session.
-    A ``stream`` given explicitly is always drawn on (tests).
-    """
-    disable = (not enabled) or (None if stream is None else False)  # None: tqdm's own "only on a tty"
-    bar = tqdm(total=total, initial=done, desc=label, unit="case", file=stream if stream is not None else sys.stderr,
-               disable=disable, dynamic_ncols=True, smoothing=0.0, postfix="0 failed",
-               bar_format="{desc} |{bar}| {n_fmt}/{total_fmt} cases{postfix} [{elapsed}<{remaining}]")
-    bar.failed = 0
-    return bar
-
-
-def _advance(bar: tqdm, failed: bool) -> None:
-    bar.failed += int(failed)
-    bar.set_postfix_str(f"{bar.failed} failed", refresh=False)
-    bar.update(1)
 
 
 # --------------------------------------------------------------------------- the sweep
@@ -246,7 +222,7 @@ def _run(cases: list[Case], out: Path, spec: ExecutorSpec, records: dict[str, di
         table.append(store.csv_row(rec, grid_keys))
         records[rec["key"]] = rec
         executed.append(rec["key"])
-        _advance(bar, failed=rec["status"] == "failed")
+        advance(bar, failed=rec["status"] == "failed")
 
     try:
         restarts = 0

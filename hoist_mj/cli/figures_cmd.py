@@ -1,24 +1,22 @@
-"""Regenerate every figure that matches one of the paper's, plus ours, with a gallery.
+"""``hoist-mj figures``: regenerate every figure that matches one of the paper's, plus ours, with a gallery.
 
 ``make_all(config, out)`` runs what each figure needs (the analytic model, the
 validation, the sensitivity study, the damper checks, the controller
-comparison) into sub-folders of ``out`` and writes ``out/README.md``: one
-section per figure, naming the paper's figure it corresponds to.
+comparison) into sub-folders of ``out``, draws each study's figures from its
+result (:mod:`hoist_mj.views`) and writes ``out/README.md``: one section per
+figure, naming the paper's figure it corresponds to.  It lives here, above the
+studies and the views, because it runs the one and calls the other.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
 from hoist_mj.io_safe import write_text
 from hoist_mj.model.params import Config
 from hoist_mj.sim.analytic import simulate
 from hoist_mj.studies.compare import compare
-from hoist_mj.studies.metrics import PAPER_TABLE5
-from hoist_mj.views import damper_report, plots
-from hoist_mj.views.plots import save_figure
+from hoist_mj.views import compare_figures, damper_report, plots
 
 
 def _gallery_entries(compare_names) -> list[tuple[str, str, str]]:
@@ -50,31 +48,12 @@ def _gallery_entries(compare_names) -> list[tuple[str, str, str]]:
     return entries
 
 
-def table5_bars(summary: dict, path: Path) -> Path:
-    """Bar chart of RMS and max per controller, ours beside the paper's."""
-    import matplotlib.pyplot as plt
-
-    names = list(summary["controllers"])
-    x = np.arange(len(names))
-    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
-    for ax, key, label in ((axes[0], "rms", "RMS"), (axes[1], "max", "max")):
-        ours = [summary["controllers"][n][key] for n in names]
-        paper = [PAPER_TABLE5.get(n, {}).get(key, np.nan) for n in names]
-        ax.bar(x - 0.2, ours, 0.4, label="hoist-mj (prototype)")
-        ax.bar(x + 0.2, paper, 0.4, label="paper, Table 5")
-        ax.set_xticks(x, names, rotation=25, ha="right", fontsize=8)
-        ax.set_ylabel(f"{label} acceleration after the fault (m/s²)")
-        ax.grid(alpha=0.3, axis="y")
-    axes[0].legend(fontsize=8)
-    save_figure(fig, path, dpi=120)
-    return path
-
-
 def make_all(config: Config, out: str | Path, plant: str = "prototype", progress=None,
              sensitivity_factors=None) -> dict:
     """Run everything the figures need and write them with ``README.md`` into ``out``."""
     from hoist_mj.studies import sensitivity
     from hoist_mj.studies.validate import run_validation
+    from hoist_mj.views import sensitivity_figures, validation_figures
 
     out = Path(out)
     steps = ["analytic", "validation", "damper", "compare", "sensitivity"]
@@ -89,17 +68,21 @@ def make_all(config: Config, out: str | Path, plant: str = "prototype", progress
     plots.displacement({"analytic": res}, config, out / "analytic" / "fig03_displacement.png")
     plots.acceleration({"analytic": res}, config, out / "analytic" / "fig04_acceleration.png")
     tick(1)
-    done["validation"] = run_validation(config, out / "validation")
+    runs: dict = {}
+    done["validation"] = run_validation(config, out / "validation", keep_results=runs)
+    validation_figures.write_figures(done["validation"], runs["analytic"], runs["prototype"], out / "validation")
     tick(2)
     done["damper"] = damper_report.run(out / "damper")
     tick(3)
-    summary, _ = compare(config, out / "compare", plant_kind=plant)
-    table5_bars(summary, out / "compare" / "table5_bars.png")
+    summary, results = compare(config, out / "compare", plant_kind=plant)
+    compare_figures.write_figures(results, config, out / "compare")
+    compare_figures.table5_bars(summary, out / "compare" / "table5_bars.png")
     tick(4)
     kwargs = {} if sensitivity_factors is None else {"factors": sensitivity_factors}
     # A figures run regenerates: reuse the finished cases of this study, replace any other.
-    sensitivity.run_sensitivity(config, out / "sensitivity", plant=plant, progress=False, resume=True, force=True,
-                                **kwargs)
+    sens = sensitivity.run_sensitivity(config, out / "sensitivity", plant=plant, progress=False, resume=True,
+                                       force=True, **kwargs)
+    sensitivity_figures.write_figures(sens.table, out / "sensitivity")
     tick(5)
     entries = _gallery_entries(summary["controllers"])
     lines = ["# hoist-mj figures", "",
@@ -114,3 +97,22 @@ def make_all(config: Config, out: str | Path, plant: str = "prototype", progress
     write_text(out / "README.md", "\n".join(lines))
     return {"gallery": str(out / "README.md"), "figures": [rel for _, rel, _ in entries if rel not in missing],
             "missing": missing}
+
+
+def cmd_figures(args) -> int:
+    """``hoist-mj figures``: every figure and the gallery; 1 when a figure is missing."""
+    from hoist_mj.cli.common import dump, load_args_config, out_dir
+    from hoist_mj.progress import Progress
+
+    cfg = load_args_config(args)
+    out = out_dir(args)
+    bar = Progress("figures", enabled=not args.json)
+    info = make_all(cfg, out, plant=args.plant, progress=bar)
+    bar.close()
+    if args.json:
+        print(dump(info))
+        return 0
+    print(f"Wrote {len(info['figures'])} figures and the gallery {info['gallery']}")
+    if info["missing"]:
+        print("Missing: " + ", ".join(info["missing"]))
+    return 0 if not info["missing"] else 1
