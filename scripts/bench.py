@@ -10,7 +10,8 @@ wall time; best of ``--repeat`` runs (the least disturbed by other load).
 * ``prototype``: ``hoist_mj.sim.prototype.simulate`` over the scenario (default: the
   8 s uncontrolled run), including model build, recording and event detection;
 * ``bare_physics``: ``mj_step(m, d, n)`` over the same number of physics steps
-  on the same compiled model, no Python in the loop;
+  on the same compiled model, no Python in the loop (``bare_physics_us_per_step``:
+  its wall time per physics step, µs);
 * ``prototype_loop``: the plant's per-tick ``advance()`` loop alone (no build,
   no post-processing): what a control loop pays for the physics;
 * ``cosim``: the 8 s co-simulations (``hoist_mj.sim.loop.run``: observation,
@@ -19,7 +20,10 @@ wall time; best of ``--repeat`` runs (the least disturbed by other load).
   every ratio compares runs made under the same machine load:
   ``cosim_over_bare_physics`` (fuzzy skyhook, prototype, compiled engine; target
   <= 1.3, stretch 1.1), ``..._pid``, ``..._skyhook``, ``..._none`` (no damper: the
-  same physics as the bare run, so the loop's own cost), ``cosim_real_time_factor``
+  same physics as the bare run, so the loop's own cost), ``..._realistic`` (fuzzy
+  skyhook with the realistic leaderboard's hardware: the damper lag and the sensor
+  chain of ``DamperDynamicsParams.realistic()`` / ``SensorParams.realistic()``),
+  ``cosim_real_time_factor``
   (fuzzy, target >= 50), ``python_engine_over_bare_physics`` (the same fuzzy run
   on the Python engine), ``python_controller_over_bare_physics`` (the README's
   example controller, a Python groundhook: the Python engine) and
@@ -79,7 +83,8 @@ def bench_bare_physics(cfg: Config, repeat: int) -> dict:
 
     wall = _best(run, repeat)
     return {"bare_physics_wall_s": wall, "bare_physics_steps_per_s": steps / wall,
-            "bare_physics_real_time_factor": steps * m.opt.timestep / wall}
+            "bare_physics_real_time_factor": steps * m.opt.timestep / wall,
+            "bare_physics_us_per_step": 1e6 * wall / steps}
 
 
 def bench_prototype_loop(cfg: Config, repeat: int) -> dict:
@@ -112,8 +117,12 @@ def readme_controller():
 
 
 def bench_cosim(cfg: Config, repeat: int) -> dict:
+    import dataclasses
+
     import controllers
     from hoist_mj import cosim
+    from hoist_mj.model.damper_dynamics import DamperDynamicsParams
+    from hoist_mj.model.sensors import SensorParams
 
     plant = cosim.make_plant(cfg, "prototype")
     analytic = cosim.make_plant(cfg, "analytic")
@@ -125,6 +134,10 @@ def bench_cosim(cfg: Config, repeat: int) -> dict:
         mujoco.mj_step(m, d, steps)
 
     fuzzy = controllers.make("fuzzy_skyhook", cfg)
+    # The realistic leaderboard's hardware: damper lag and the sensor chain (noise, bias, estimated velocities).
+    real_cfg = cfg._replace(scenario=dataclasses.replace(
+        cfg.scenario, damper=DamperDynamicsParams.realistic(), sensors=SensorParams.realistic()))
+    real_plant = cosim.make_plant(real_cfg, "prototype")
     runs = {
         "bare": bare,
         "fuzzy": lambda: cosim.run(cfg, fuzzy, plant),
@@ -132,6 +145,7 @@ def bench_cosim(cfg: Config, repeat: int) -> dict:
         "skyhook": lambda: cosim.run(cfg, controllers.make("skyhook", cfg), plant),
         # No damper: the same physics as the bare run, so this ratio is the loop's own cost.
         "none": lambda: cosim.run(cfg, controllers.make("none", cfg), plant),
+        "realistic": lambda: cosim.run(real_cfg, fuzzy, real_plant),
         "python_engine": lambda: cosim.run(cfg, fuzzy, plant, engine="python"),
         "python_controller": lambda: cosim.run(cfg, readme_controller()(), plant),
         "analytic": lambda: cosim.run(cfg, fuzzy, analytic),
@@ -158,6 +172,7 @@ def bench_cosim(cfg: Config, repeat: int) -> dict:
             "cosim_over_bare_physics": best["fuzzy"] / b, "cosim_over_bare_physics_pid": best["pid"] / b,
             "cosim_over_bare_physics_skyhook": best["skyhook"] / b,
             "cosim_over_bare_physics_none": best["none"] / b,
+            "cosim_over_bare_physics_realistic": best["realistic"] / b,
             "python_engine_over_bare_physics": best["python_engine"] / b,
             "python_engine_real_time_factor": T / best["python_engine"],
             "python_controller_over_bare_physics": best["python_controller"] / b,
@@ -167,6 +182,7 @@ def bench_cosim(cfg: Config, repeat: int) -> dict:
             **{f"{key}_median_of_rounds": median_ratio(name) for key, name in (
                 ("cosim_over_bare_physics", "fuzzy"), ("cosim_over_bare_physics_pid", "pid"),
                 ("cosim_over_bare_physics_skyhook", "skyhook"), ("cosim_over_bare_physics_none", "none"),
+                ("cosim_over_bare_physics_realistic", "realistic"),
                 ("python_controller_over_bare_physics", "python_controller"))}}
 
 
