@@ -98,8 +98,8 @@ class ActiveSkyhook(Controller):
     def kernel(self):
         if not self.kernel_matches(ActiveSkyhook):
             return None
-        from controllers.kernels import LawKernel
         from controllers.kernels.active_skyhook import active_skyhook
+        from hoist_kernels.parts import LawKernel
 
         return LawKernel(active_skyhook, params=np.append(self._gain, self.force_limit), state=np.zeros(0))
 

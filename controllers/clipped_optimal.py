@@ -197,8 +197,8 @@ class ClippedOptimal(Controller):
     def kernel(self):
         if not self.kernel_matches(ClippedOptimal):
             return None
-        from controllers.kernels import LawKernel
         from controllers.kernels import clipped_optimal as ck
+        from hoist_kernels.parts import LawKernel
 
         return LawKernel(ck.clipped_optimal, params=ck.params(CURRENT_MAX, CURRENT_MIN, self._neg_gain),
                          state=np.full(N_SHOES, CURRENT_MIN))

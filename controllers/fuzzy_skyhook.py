@@ -355,12 +355,13 @@ class FuzzySkyhook(Controller):
         sets = (self.v_sets, self.vr_sets, self.i_sets)
         if not all(np.array_equal(s, triangles(s[:, 1])) for s in sets):
             return None
-        from controllers.kernels import LawKernel
         from controllers.kernels import fuzzy_skyhook as fk
+        from hoist_kernels.parts import LawKernel
 
         params = fk.params(self.v_sets[:, 1], self.vr_sets[:, 1], self.i_sets[:, 1], self.rules, self.v_gain,
                            self.vr_gain, self.out_gain, CURRENT_MIN, CURRENT_MAX)
-        return LawKernel(fk.fuzzy_skyhook, params=params, state=np.zeros(0))
+        # The state is the kernel's scratch space for the output sets' activations.
+        return LawKernel(fk.fuzzy_skyhook, params=params, state=np.zeros(len(self.i_sets)))
 
     # ---------------------------------------------------- scikit-fuzzy path
     def control_system(self):

@@ -52,7 +52,7 @@ class Groundhook(Controller):
     def kernel(self):
         if not self.kernel_matches(Groundhook):
             return None
-        from controllers.kernels import LawKernel
         from controllers.kernels.groundhook import groundhook
+        from hoist_kernels.parts import LawKernel
 
         return LawKernel(groundhook, params=np.array([CURRENT_MAX, CURRENT_MIN]), state=np.zeros(0))

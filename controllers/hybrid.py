@@ -109,8 +109,8 @@ class HybridSkyGround(Controller):
     def kernel(self):
         if not self.kernel_matches(HybridSkyGround):
             return None
-        from controllers.kernels import LawKernel
         from controllers.kernels import hybrid as hk
+        from hoist_kernels.parts import LawKernel
 
         return LawKernel(hk.hybrid, params=hk.params(self.alpha, self.gain, CURRENT_MIN, self._neg_side),
                          state=np.zeros(0))

@@ -24,8 +24,8 @@ class NoDamper(Controller):
     def kernel(self):
         if not self.kernel_matches(NoDamper):
             return None
-        from controllers.kernels import LawKernel
         from controllers.kernels.passive import constant
+        from hoist_kernels.parts import LawKernel
 
         return LawKernel(constant, params=np.zeros(1), state=np.zeros(0))
 
@@ -47,7 +47,7 @@ class ConstantCurrent(Controller):
     def kernel(self):
         if not self.kernel_matches(ConstantCurrent):
             return None
-        from controllers.kernels import LawKernel
         from controllers.kernels.passive import constant
+        from hoist_kernels.parts import LawKernel
 
         return LawKernel(constant, params=np.array([self.current]), state=np.zeros(0))

@@ -228,8 +228,8 @@ class PIDSemiActive(Controller):
         """The compiled law (``controllers.kernels.pid``) with this object's gains, filter and limit; state at reset."""
         if not self.kernel_matches(PIDSemiActive):
             return None
-        from controllers.kernels import LawKernel
         from controllers.kernels import pid as pk
+        from hoist_kernels.parts import LawKernel
 
         n_filter = getattr(self, "filter_coefficient", None)  # None: the raw difference
         discretization = getattr(self, "discretization", "backward_euler")

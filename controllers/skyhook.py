@@ -34,7 +34,7 @@ class Skyhook(Controller):
     def kernel(self):
         if not self.kernel_matches(Skyhook):
             return None
-        from controllers.kernels import LawKernel
         from controllers.kernels.skyhook import skyhook
+        from hoist_kernels.parts import LawKernel
 
         return LawKernel(skyhook, params=np.array([CURRENT_MAX, CURRENT_MIN]), state=np.zeros(0))

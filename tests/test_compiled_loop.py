@@ -12,11 +12,11 @@ diverges) must stop both engines with the same message.
 
 from __future__ import annotations
 
-import math
 import re
 
 import numpy as np
 import pytest
+from plants import assert_same_run
 
 import controllers
 from controllers import Controller
@@ -42,25 +42,6 @@ def config():
 @pytest.fixture(scope="module")
 def plants(config):
     return {kind: cosim.make_plant(config, kind) for kind in ("prototype", "analytic")}
-
-
-def assert_same_run(a, b):
-    assert a.meta["engine"] == "compiled" and b.meta["engine"] == "python"
-    assert set(a.signals) == set(b.signals) and a.units == b.units
-    for name, want in b.signals.items():
-        got = a[name]
-        assert got.shape == want.shape and got.dtype == want.dtype, name
-        scale = np.abs(want).max()
-        np.testing.assert_allclose(got, want, rtol=0, atol=REL * scale, err_msg=name)
-    ea, eb = a.meta["events"], b.meta["events"]
-    assert ea.keys() == eb.keys()
-    for key, value in eb.items():
-        if isinstance(value, float):
-            assert math.isclose(ea[key], value, rel_tol=REL, abs_tol=1e-12), key
-        else:
-            assert ea[key] == value, key
-    for key in ("controller", "actuator", "plant", "ticks", "control_period_s", "physics_substeps"):
-        assert a.meta[key] == b.meta[key]
 
 
 def both(config, plant, make, **kw):
@@ -156,9 +137,6 @@ def test_python_controllers_and_overrides_run_in_python(config, plants):
     kept = []
     res = cosim.run(config, Skyhook(), plant, observer=lambda k, p: kept.append(k))
     assert res.meta["engine"] == "python" and len(kept) == config.scenario.n_ticks + 1
-    # A damper lag (or a sensor chain) that is not ideal is applied by the Python engine only.
-    lagged = with_overrides(config, {"damper.time_constant_up": 0.02, "damper.time_constant_down": 0.02})
-    assert cosim.run(lagged, Skyhook(), plant).meta["engine"] == "python"
 
 
 def test_invalid_engine_refused(config):

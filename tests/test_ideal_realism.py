@@ -77,10 +77,11 @@ def _realistic_config():
 @pytest.mark.parametrize("name", ["skyhook", "fuzzy_skyhook", "pid"])
 def test_the_loop_applies_the_configs_damper_lag_and_sensors_as_composed_by_hand(name):
     # [damper] and [sensors] in the config put the same lag and sensor chain in cosim.run as
-    # the hand composition above: the same arithmetic in the same order, so bit for bit.
+    # the hand composition above: the same arithmetic in the same order, so bit for bit (the
+    # Python engine; the compiled one is held to it in tests/test_realism_compiled.py).
     config, lag, sens = _realistic_config()
     rec, cur = composed_run(config, name, lag, sens)
-    res = cosim.run(config, name, plant_kind="analytic")
+    res = cosim.run(config, name, plant_kind="analytic", engine="python")
     np.testing.assert_array_equal(res["acc"], rec["acc"])
     np.testing.assert_array_equal(res["damper_force"], rec["damper_force"])
     assert not np.array_equal(res["acc"], cosim.run(default_config(), name, plant_kind="analytic")["acc"])

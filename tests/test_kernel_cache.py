@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-cache = pytest.importorskip("hoist_mj.kernels.cache")
+cache = pytest.importorskip("hoist_kernels.cache")
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -54,10 +54,12 @@ def test_kernels_compile_in_memory_when_no_cache_directory_is_writable(monkeypat
 _PROBE = """
 import json
 from controllers.kernels import fuzzy_skyhook, passive, pid, skyhook
-from hoist_mj.kernels import actuation, analytic_loop, mr_damper, prototype_tick
-fns = [fuzzy_skyhook.fuzzy_skyhook, passive.constant, pid.pid, skyhook.skyhook, actuation.mr_dampers,
-       actuation.no_dampers, actuation.ideal_force, analytic_loop.run_ticks, mr_damper.force,
-       mr_damper.inverse_current, prototype_tick.tick]
+from hoist_kernels import chain
+from hoist_mj.kernels import actuation, analytic_loop, damper_lag, mr_damper, prototype_loop, sensors
+fns = [fuzzy_skyhook.fuzzy_skyhook, passive.constant, pid.pid, skyhook.skyhook, actuation.mr_dampers_check,
+       actuation.mr_dampers_force, actuation.accept_any, actuation.no_force, actuation.ideal_force_check,
+       actuation.ideal_force, analytic_loop.run_ticks, mr_damper.force, mr_damper.inverse_current,
+       prototype_loop.run_ticks, chain.step, damper_lag.lag, sensors.sensors]
 print(json.dumps({f.__name__: sum(f.stats.cache_hits.values()) for f in fns}))
 """
 

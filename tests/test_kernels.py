@@ -77,7 +77,7 @@ def test_inverse_kernel_is_the_scalar_inverse_to_the_bit(coeffs):
 
 def test_coefficients_are_read_from_the_model_module(monkeypatch, coeffs):
     # Data, not compile-time constants: a changed model reaches the cached kernel.
-    monkeypatch.setitem(mr_damper._LO, "k", 0.5)
+    monkeypatch.setitem(mr_damper.LOWER_BRANCH, "k", 0.5)
     changed = damper_kernels.coefficients()
     assert changed[damper_kernels.LO_K] == 0.5
     want = mr_damper.force_scalar(0.002, 0.01, 0.1)

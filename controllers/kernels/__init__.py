@@ -1,8 +1,9 @@
-"""How a control law joins the compiled loop: the observation layout, the one law signature, the spec.
+"""The laws' compiled kernels, one module per law, and how a law joins the compiled engine.
 
 A law runs compiled when its :class:`controllers.Controller` has a method
 ``kernel()`` returning a :class:`LawKernel`; else the loop calls the Python
-object every tick, as before.  Joining takes one module here plus that method::
+object every tick.  Joining takes one module here plus that method (and the
+law's one line in ``controllers/registry.py``, as for any law)::
 
     # controllers/kernels/my_law.py
     from controllers.kernels import OBS_V, OBS_VR, law_kernel
@@ -20,99 +21,50 @@ object every tick, as before.  Joining takes one module here plus that method::
         from controllers.kernels.my_law import my_law
         return LawKernel(my_law, params=np.array([self.i_on]), state=np.zeros(0))
 
-The signature (:data:`LAW_SIGNATURE`), one for every law::
+The signature, ``law(obs, params, state, command) -> int64`` (all float64 1-D
+contiguous arrays), the observation layout (``OBS_*``) and the description
+(:class:`LawKernel`) belong to the bottom layer, :mod:`hoist_kernels.parts`,
+and are re-exported here:
 
-    law(obs, params, state, command) -> int64      all float64 1-D contiguous arrays
-
-* ``obs`` (read only), :data:`OBS_SIZE` values laid out as :class:`controllers.Observation`:
-  ``t`` (s), ``acc`` (m/s^2), then four each of ``v``, ``vr`` (m/s),
-  ``deflection`` (m), ``deflection_rate`` (m/s), at the ``OBS_*`` offsets;
+* ``obs`` (read only): the observation, as :class:`controllers.Observation`;
 * ``params`` (read only): the law's constants, as the controller object holds
   them when the run starts (gains, sets, rule table, ...);
 * ``state``: the law's memory between ticks (integrator, previous sample),
-  given at its reset value; the law updates it in place;
+  given at its reset value; the law updates it in place (and may use it as
+  scratch space);
 * ``command``: the law writes its four outputs (currents in A for an MR damper);
-* returns 0.  The loop, not the law, checks the command (finite, within the
+* returns 0.  The engine, not the law, checks the command (finite, within the
   actuator's range) and stops the run with the same message as the Python path.
 
 ``LawKernel.reads_acc`` says whether the law uses ``obs[OBS_ACC]``: on the
-MuJoCo prototype that value costs one extra acceleration stage per tick (the
-acceleration under the forces of the period that just ended), so laws that
-do not read it should leave it ``False``; the value is then NaN.
+MuJoCo prototype that value costs one extra acceleration stage per tick, so
+laws that do not read it leave it ``False``; the value is then NaN.
 
-Every law kernel is held to its Python ``__call__`` by the tests
-(``tests/test_kernels.py``); the Python object stays the reference.
+The same compiled law runs on every plant and in the batch analytic runs
+(:mod:`hoist_mj.sim.batch_analytic`).  Every law kernel is held to its Python
+``__call__`` by the tests (``tests/test_kernels.py``); the Python object stays
+the reference.  ``docs/compiled.md`` shows the whole compiled engine.
 """
 
-from __future__ import annotations
+from hoist_kernels.parts import (
+    KERNEL_SIGNATURE,
+    OBS_ACC,
+    OBS_DEFLECTION,
+    OBS_DEFLECTION_RATE,
+    OBS_SIZE,
+    OBS_T,
+    OBS_V,
+    OBS_VR,
+    LawKernel,
+    call_kernel,
+    law_kernel,
+    observation_array,
+)
 
-from dataclasses import dataclass, field
+#: The law signature (every part of a compiled run shares it).
+LAW_SIGNATURE = KERNEL_SIGNATURE
+#: ``call_law(address, obs, params, state, command)`` for compiled loops.
+call_law = call_kernel
 
-import numpy as np
-from numba import types
-
-from hoist_mj.kernels.cache import kernel_jit
-from hoist_mj.kernels.indirect import indirect_caller, jit_address
-
-#: Offsets in the observation array (see the module docstring).
-OBS_T, OBS_ACC, OBS_V, OBS_VR, OBS_DEFLECTION, OBS_DEFLECTION_RATE = 0, 1, 2, 6, 10, 14
-OBS_SIZE = 18
-
-_ARRAY = types.float64[::1]
-#: ``law(obs, params, state, command) -> int64``.
-LAW_SIGNATURE = types.int64(_ARRAY, _ARRAY, _ARRAY, _ARRAY)
-
-#: Decorator compiling a law for :data:`LAW_SIGNATURE` (cached, no fastmath).
-law_kernel = kernel_jit(LAW_SIGNATURE)
-
-#: Intrinsic for compiled loops: ``call_law(address, obs, params, state, command)``.
-call_law = indirect_caller(LAW_SIGNATURE)
-
-
-def _float_array(name: str, value) -> np.ndarray:
-    arr = np.ascontiguousarray(value, dtype=np.float64)
-    if arr.ndim != 1:
-        raise ValueError(f"LawKernel.{name} has shape {arr.shape}: allowed a 1-D array")
-    return arr
-
-
-def observation_array(obs) -> np.ndarray:
-    """A :class:`controllers.Observation` as the law kernels see it (float64, :data:`OBS_SIZE`)."""
-    out = np.empty(OBS_SIZE)
-    out[OBS_T], out[OBS_ACC] = obs.t, obs.acc
-    out[OBS_V:OBS_V + 4] = obs.v
-    out[OBS_VR:OBS_VR + 4] = obs.vr
-    out[OBS_DEFLECTION:OBS_DEFLECTION + 4] = obs.deflection
-    out[OBS_DEFLECTION_RATE:OBS_DEFLECTION_RATE + 4] = obs.deflection_rate
-    return out
-
-
-@dataclass
-class LawKernel:
-    """A compiled law with its constants and its state at reset (see the module docstring).
-
-    ``fn`` must be compiled for :data:`LAW_SIGNATURE` (use :data:`law_kernel`).
-    The loop copies ``params`` and ``state`` before a run, so a spec can be reused.
-    """
-
-    fn: object
-    params: np.ndarray
-    state: np.ndarray
-    reads_acc: bool = False
-    address: int = field(init=False)
-
-    def __post_init__(self) -> None:
-        self.params = _float_array("params", self.params)
-        self.state = _float_array("state", self.state)
-        self.address = jit_address(self.fn, LAW_SIGNATURE)
-
-    def stepper(self):
-        """``step(obs_array) -> command`` running the kernel from its reset state (tests, debugging)."""
-        params, state = self.params.copy(), self.state.copy()
-
-        def step(obs: np.ndarray) -> np.ndarray:
-            command = np.empty(4)
-            self.fn(np.ascontiguousarray(obs, dtype=np.float64), params, state, command)
-            return command
-
-        return step
+__all__ = ["LAW_SIGNATURE", "OBS_ACC", "OBS_DEFLECTION", "OBS_DEFLECTION_RATE", "OBS_SIZE", "OBS_T", "OBS_V",
+           "OBS_VR", "LawKernel", "call_law", "law_kernel", "observation_array"]

@@ -5,7 +5,7 @@ Parameters: ``[g_1 .. g_4 (N s/m), limit (N)]``.
 
 from __future__ import annotations
 
-from controllers.kernels import OBS_V, law_kernel
+from hoist_kernels.parts import OBS_V, law_kernel
 
 
 @law_kernel

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers.kernels import OBS_DEFLECTION, OBS_DEFLECTION_RATE, OBS_V, OBS_VR, law_kernel
+from hoist_kernels.parts import OBS_DEFLECTION, OBS_DEFLECTION_RATE, OBS_V, OBS_VR, law_kernel
 from hoist_mj.kernels import mr_damper as damper_kernels
 
 _GAIN, _COEFFS = 2, 50

@@ -12,13 +12,16 @@ Parameters (:func:`params`)::
     [n_v, n_vr, n_i, v_gain, vr_gain, out_gain, i_min, i_max,
      V peaks (n_v, m/s), V_r peaks (n_vr, m/s), I peaks (n_i, A),
      rule table (n_vr * n_v output-set indices, row V_r, column V)]
+
+State: ``n_i`` values of scratch space (the activations of the output sets;
+nothing is kept between ticks).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from controllers.kernels import OBS_V, OBS_VR, law_kernel
+from hoist_kernels.parts import OBS_V, OBS_VR, law_kernel
 
 _HEADER = 8
 
@@ -44,7 +47,9 @@ def fuzzy_skyhook(obs, params, state, command):
     rp = params[_HEADER + n_v:_HEADER + n_v + n_r]
     ip = params[_HEADER + n_v + n_r:_HEADER + n_v + n_r + n_i]
     rules = params[_HEADER + n_v + n_r + n_i:]
-    act = np.empty(n_i)
+    # The output sets' activations: scratch space in the state (one per set, see FuzzySkyhook.kernel),
+    # so the law allocates nothing per tick.
+    act = state if len(state) >= n_i else np.empty(n_i)
     for d in range(4):
         # Clip as Python's min(max(x, lo), hi) does.
         x = obs[OBS_V + d] * gv

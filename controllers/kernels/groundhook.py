@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from controllers.kernels import OBS_V, OBS_VR, law_kernel
+from hoist_kernels.parts import OBS_V, OBS_VR, law_kernel
 
 
 @law_kernel

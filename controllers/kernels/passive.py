@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from controllers.kernels import law_kernel
+from hoist_kernels.parts import law_kernel
 
 
 @law_kernel

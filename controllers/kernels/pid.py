@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers.kernels import OBS_ACC, OBS_DEFLECTION, OBS_DEFLECTION_RATE, law_kernel
+from hoist_kernels.parts import OBS_ACC, OBS_DEFLECTION, OBS_DEFLECTION_RATE, law_kernel
 from hoist_mj.kernels import mr_damper as damper_kernels
 
 KP, KI, KD, PERIOD, LIMIT, FILTERED, N_FILTER, POLE, BACKWARD = range(9)

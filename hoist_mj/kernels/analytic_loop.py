@@ -1,4 +1,4 @@
-"""The analytic plant's closed loop as one compiled call: exact ZOH/FOH stepping, law and actuator by address.
+"""The analytic plant's closed loop as one compiled call: exact ZOH/FOH stepping, the control chain by address.
 
 The same steps as ``hoist_mj.sim.analytic.AnalyticPlant`` driven by the loop,
 with the same matrices (``Phi, Gu, Gw0, Gw1`` of
@@ -8,12 +8,15 @@ the forces ``u_(k-1)`` (the acceleration the law sees), the law and the
 actuator give ``u_k``, the acceleration under ``u_k`` is recorded, and
 ``x_(k+1) = Phi x_k + Gu u_k + Gw0 w_k + Gw1 w_(k+1)``.  The products are
 written out as loops, so they differ from numpy's (BLAS) only in round-off.
+The law, the actuator and the optional sensor chain and damper lag run as one
+compiled chain (:func:`hoist_kernels.chain.step`) on the observation built
+here, the same chain the prototype's loop runs.
 
 The signals are written into two preallocated arrays, one row per signal:
 ``scalars`` (:data:`SCALARS`, each ``(n,)``) and ``per_shoe`` (:data:`PER_SHOE`,
 each ``(n, 4)``); ``stop`` receives ``[status, tick]`` (status 0 finished, 1 the
-actuator refused the law's commands at that tick (left in ``command``), 2 the
-state became non-finite while advancing to that tick).
+actuator refused the law's commands at that tick (left in the chain's
+buffer), 2 the state became non-finite while advancing to that tick).
 
 The excitation is known in advance, so its share of each update and of the
 acceleration is computed for the whole run before the loop
@@ -31,17 +34,9 @@ import math
 import numpy as np
 from numba import types
 
-from controllers.kernels import (
-    OBS_ACC,
-    OBS_DEFLECTION,
-    OBS_DEFLECTION_RATE,
-    OBS_T,
-    OBS_V,
-    OBS_VR,
-    call_law,
-)
-from hoist_mj.kernels.actuation import call_actuator
-from hoist_mj.kernels.cache import kernel_jit
+from hoist_kernels import chain
+from hoist_kernels.cache import kernel_jit
+from hoist_kernels.parts import OBS_ACC, OBS_DEFLECTION, OBS_DEFLECTION_RATE, OBS_T, OBS_V, OBS_VR
 
 #: Rows of ``scalars`` and of ``per_shoe``.
 SCALARS = ("x_c", "theta", "v_c", "omega", "acc")
@@ -79,15 +74,15 @@ def excitation_terms(Gw0, Gw1, R_acc, W, E, r_acc):
             E[k, i] = e
 
 
-@kernel_jit(types.void(types.int64, types.int64, _A2, _A2, _A2, _A2, _A2, _A2, _A2, _A1, _A1, types.int64, _A1,
-                       _A1, _A1, types.int64, _A1, _A1, _A1, _A1, _A1, _A2, _A3, types.int64[::1]))
-def run_ticks(k0, k1, A, B, MT, S, G, W, E, r_acc, side, law, obs, law_params, law_state, actuator, act_params,
-              command, force, z, plant, scalars, per_shoe, stop):
+@kernel_jit(types.void(types.int64, types.int64, _A2, _A2, _A2, _A2, _A2, _A2, _A2, _A1, _A1, types.int64[::1], _A1,
+                       _A1, _A1, _A2, _A3, types.int64[::1]))
+def run_ticks(k0, k1, A, B, MT, S, G, W, E, r_acc, side, chain_iw, chain_w, z, plant, scalars, per_shoe, stop):
     """Ticks ``k0 .. k1 - 1`` (the last tick of the run, ``scalars.shape[1] - 1``, does not advance).
 
     ``plant = [dt, preload, k_r, c_r]``; ``z = [x; u]`` carries the state and the
     forces last set between calls; ``W[k]`` is the excitation at tick k and
-    ``E``, ``r_acc`` its terms (:func:`excitation_terms`).
+    ``E``, ``r_acc`` its terms (:func:`excitation_terms`); ``chain_iw``, ``chain_w``
+    the control chain (:meth:`hoist_kernels.chain.Chain.pack`).
     """
     n_q = S.shape[1]
     n_x = 2 * n_q
@@ -97,9 +92,9 @@ def run_ticks(k0, k1, A, B, MT, S, G, W, E, r_acc, side, law, obs, law_params, l
     x = z[:n_x]
     u = z[n_x:]
     x_new = np.empty(n_x)
-    defl = np.empty(4)
-    rate = np.empty(4)
-    cont_v = np.empty(4)
+    obs = chain_w[chain.W_TRUE:chain.W_TRUE + chain.OBS_SIZE]
+    command = chain_w[chain.W_COMMAND:chain.W_COMMAND + 4]
+    force = chain_w[chain.W_FORCE:chain.W_FORCE + 4]
     for k in range(k0, k1):
         w = W[k]
         # Read-outs at x_k under the forces last set (acc row of A x + B u + R w).
@@ -112,31 +107,28 @@ def run_ticks(k0, k1, A, B, MT, S, G, W, E, r_acc, side, law, obs, law_params, l
         obs[OBS_T] = k * dt
         obs[OBS_ACC] = s1 + s2 + r_acc[k]
         scalars[0, k], scalars[1, k], scalars[2, k], scalars[3, k] = x[0], x[1], x[n_q], x[n_q + 1]
-        defl[:] = 0.0
-        rate[:] = 0.0
-        cont_v[:] = 0.0
-        for j in range(n_q):
-            qj, qdj = x[j], x[n_q + j]
-            for i in range(4):
-                defl[i] += S[i, j] * qj
-                rate[i] += S[i, j] * qdj
-                cont_v[i] += G[i, j] * qdj
         for i in range(4):
+            defl = 0.0
+            rate = 0.0
+            cont_v = 0.0
+            for j in range(n_q):
+                defl += S[i, j] * x[j]
+                rate += S[i, j] * x[n_q + j]
+                cont_v += G[i, j] * x[n_q + j]
             sx, sv = x[2 + i], x[n_q + 2 + i]
             roller = preload + side[i] * (k_r * (w[i] - sx) + c_r * (w[4 + i] - sv))
             per_shoe[_SX, k, i] = sx
             per_shoe[_SV, k, i] = sv
-            per_shoe[_DEFL, k, i] = defl[i]
-            per_shoe[_RATE, k, i] = rate[i]
-            per_shoe[_CONT_V, k, i] = cont_v[i]
+            per_shoe[_DEFL, k, i] = defl
+            per_shoe[_RATE, k, i] = rate
+            per_shoe[_CONT_V, k, i] = cont_v
             per_shoe[_ROLLER, k, i] = roller
             per_shoe[_TYRE, k, i] = roller
-            obs[OBS_V + i] = cont_v[i]
-            obs[OBS_VR + i] = cont_v[i] - sv
-            obs[OBS_DEFLECTION + i] = defl[i]
-            obs[OBS_DEFLECTION_RATE + i] = rate[i]
-        call_law(law, obs, law_params, law_state, command)
-        if call_actuator(actuator, obs, command, act_params, force) != 0:
+            obs[OBS_V + i] = cont_v
+            obs[OBS_VR + i] = cont_v - sv
+            obs[OBS_DEFLECTION + i] = defl
+            obs[OBS_DEFLECTION_RATE + i] = rate
+        if chain.step(chain_iw, chain_w) != chain.OK:
             stop[0], stop[1] = 1, k
             return
         for j in range(4):

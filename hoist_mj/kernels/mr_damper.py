@@ -19,7 +19,7 @@ import math
 import numpy as np
 from numba import types
 
-from hoist_mj.kernels.cache import kernel_jit
+from hoist_kernels.cache import kernel_jit
 from hoist_mj.model import mr_damper as _model
 
 # Positions in the coefficient array.
@@ -31,12 +31,12 @@ N_COEFFICIENTS = 25
 
 def coefficients() -> np.ndarray:
     """The model's coefficients in the kernels' order (float64, ``N_COEFFICIENTS``), read from ``mr_damper``."""
-    lo, hi = _model._LO, _model._HI
+    lo, hi = _model.LOWER_BRANCH, _model.UPPER_BRANCH
     out = np.array([lo["fy"][0], lo["fy"][1], lo["a1"], lo["a2"], lo["c"][0], lo["c"][1], lo["k"], lo["f0"][0],
                     lo["f0"][1],
                     hi["fy"][0], hi["fy"][1], hi["fy"][2], hi["a1"], hi["a2"], hi["c"][0], hi["c"][1], hi["c"][2],
                     hi["k"], hi["f0"][0], hi["f0"][1], hi["f0"][2],
-                    _model.I_MIN, _model.I_BRANCH, _model.I_MAX, _model._M_TO_MM], dtype=np.float64)
+                    _model.I_MIN, _model.I_BRANCH, _model.I_MAX, _model.M_TO_MM], dtype=np.float64)
     assert out.shape == (N_COEFFICIENTS,)
     return out
 

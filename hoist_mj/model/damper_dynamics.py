@@ -43,6 +43,12 @@ paper's numbers reproduce; :meth:`DamperDynamicsParams.realistic` gives
 ``τ = 20 ms`` both ways, Dyke et al.'s η = 50 s⁻¹ (the measured 15.4 / 13.9 ms
 above are of the same order; the sources quantify no up/down asymmetry for a
 damper of this ~1 kN size, so none is assumed).
+
+Compiled form.  :meth:`DamperLag.kernel` describes the same lag for the
+compiled engine (:mod:`hoist_mj.kernels.damper_lag`: the two factors of each
+direction as data, the four effective currents as state), which runs it with
+the same operations in the same order, so both engines give the same currents
+to the last bit (``tests/test_realism_compiled.py``).
 """
 
 from __future__ import annotations
@@ -141,6 +147,21 @@ class DamperLag:
             applied[i] = c + gap * b
             state[i] = c + gap * a
         return np.array(applied)
+
+    def kernel(self):
+        """The compiled form of this lag (a ``hoist_kernels.parts.StageKernel`` of
+        :mod:`hoist_mj.kernels.damper_lag`), state at reset; ``None`` for a subclass that lags otherwise.
+
+        The compiled engine calls it between the actuator's check of the commands
+        and its forces, as the Python engine calls :meth:`step`.
+        """
+        kind = type(self)
+        if kind.step is not DamperLag.step or kind.reset is not DamperLag.reset:
+            return None
+        from hoist_kernels.parts import StageKernel
+        from hoist_mj.kernels import damper_lag as lk
+
+        return StageKernel(lk.lag, params=lk.params(self._up, self._down), state=np.zeros(lk.STATE_SIZE))
 
     def __repr__(self) -> str:
         p = self.params

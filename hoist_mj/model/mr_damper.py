@@ -32,13 +32,15 @@ I_MIN = 0.0  # A
 I_MAX = 1.0  # A
 I_BRANCH = 0.2  # A, where the identified coefficients switch branch
 
-_M_TO_MM = 1e3
+#: The coefficients read stroke in mm and rate in mm/s: m -> mm.
+M_TO_MM = 1e3
 
-# Lower branch (0 <= I <= 0.2): every coefficient is linear in I.
-_LO = dict(fy=(579.6, 82.96), a1=0.1, a2=0.065, c=(3.1, 0.71), k=0.27, f0=(-19.95, -11.77))
-# Upper branch (0.2 < I <= 1): quadratic in I, coefficients (I^2, I, 1).
-_HI = dict(fy=(-719.6, 1817.0, -135.7), a1=0.075, a2=0.08, c=(0.1429, 2.669, 0.84), k=0.27,
-           f0=(16.28, -29.55, -11.67))
+# The identified coefficients, public: the compiled model (hoist_mj.kernels.mr_damper) reads them from here.
+#: Lower branch (0 <= I <= 0.2): every coefficient is linear in I, (I, 1).
+LOWER_BRANCH = dict(fy=(579.6, 82.96), a1=0.1, a2=0.065, c=(3.1, 0.71), k=0.27, f0=(-19.95, -11.77))
+#: Upper branch (0.2 < I <= 1): quadratic in I, coefficients (I^2, I, 1).
+UPPER_BRANCH = dict(fy=(-719.6, 1817.0, -135.7), a1=0.075, a2=0.08, c=(0.1429, 2.669, 0.84), k=0.27,
+                    f0=(16.28, -29.55, -11.67))
 
 
 def _check_finite(name: str, value: np.ndarray, unit: str) -> None:
@@ -64,15 +66,15 @@ def _branch_terms(x_mm, v_mm):
     ``tanh_term * fy(I) + c(I) * v + k x + f0(I)``, written as one polynomial
     in I whose coefficients depend on (x, v).
     """
-    t_lo = np.tanh(_LO["a1"] * v_mm + _LO["a2"] * x_mm)
-    t_hi = np.tanh(_HI["a1"] * v_mm + _HI["a2"] * x_mm)
+    t_lo = np.tanh(LOWER_BRANCH["a1"] * v_mm + LOWER_BRANCH["a2"] * x_mm)
+    t_hi = np.tanh(UPPER_BRANCH["a1"] * v_mm + UPPER_BRANCH["a2"] * x_mm)
     # Lower: f = (579.6 t + 3.1 v - 19.95) I + (82.96 t + 0.71 v + 0.27 x - 11.77)
-    lo1 = _LO["fy"][0] * t_lo + _LO["c"][0] * v_mm + _LO["f0"][0]
-    lo0 = _LO["fy"][1] * t_lo + _LO["c"][1] * v_mm + _LO["k"] * x_mm + _LO["f0"][1]
+    lo1 = LOWER_BRANCH["fy"][0] * t_lo + LOWER_BRANCH["c"][0] * v_mm + LOWER_BRANCH["f0"][0]
+    lo0 = LOWER_BRANCH["fy"][1] * t_lo + LOWER_BRANCH["c"][1] * v_mm + LOWER_BRANCH["k"] * x_mm + LOWER_BRANCH["f0"][1]
     # Upper: f = q2 I^2 + q1 I + q0
-    hi2 = _HI["fy"][0] * t_hi + _HI["c"][0] * v_mm + _HI["f0"][0]
-    hi1 = _HI["fy"][1] * t_hi + _HI["c"][1] * v_mm + _HI["f0"][1]
-    hi0 = _HI["fy"][2] * t_hi + _HI["c"][2] * v_mm + _HI["k"] * x_mm + _HI["f0"][2]
+    hi2 = UPPER_BRANCH["fy"][0] * t_hi + UPPER_BRANCH["c"][0] * v_mm + UPPER_BRANCH["f0"][0]
+    hi1 = UPPER_BRANCH["fy"][1] * t_hi + UPPER_BRANCH["c"][1] * v_mm + UPPER_BRANCH["f0"][1]
+    hi0 = UPPER_BRANCH["fy"][2] * t_hi + UPPER_BRANCH["c"][2] * v_mm + UPPER_BRANCH["k"] * x_mm + UPPER_BRANCH["f0"][2]
     return (lo1, lo0), (hi2, hi1, hi0)
 
 
@@ -89,7 +91,7 @@ def force(x, v, current):
     _check_finite("x", x, "m")
     _check_finite("v", v, "m/s")
     _check_current(current)
-    x_mm, v_mm = x * _M_TO_MM, v * _M_TO_MM
+    x_mm, v_mm = x * M_TO_MM, v * M_TO_MM
     (lo1, lo0), (hi2, hi1, hi0) = _branch_terms(x_mm, v_mm)
     f_lo = lo1 * current + lo0
     f_hi = (hi2 * current + hi1) * current + hi0
@@ -101,7 +103,7 @@ def force_range(x, v):
     """(min, max) force (N) the damper can give at (x, v) over 0 <= I <= 1 A."""
     x = np.asarray(x, dtype=float)
     v = np.asarray(v, dtype=float)
-    x_mm, v_mm = x * _M_TO_MM, v * _M_TO_MM
+    x_mm, v_mm = x * M_TO_MM, v * M_TO_MM
     (lo1, lo0), (hi2, hi1, hi0) = _branch_terms(x_mm, v_mm)
     cands = [lo0, lo1 * I_BRANCH + lo0, (hi2 + hi1) + hi0]
     # Interior extremum of the upper quadratic, if it lies in (0.2, 1).
@@ -140,7 +142,7 @@ def inverse_current(desired_force, x, v):
 
 
 def _inverse(f_d, x, v):
-    x_mm, v_mm = x * _M_TO_MM, v * _M_TO_MM
+    x_mm, v_mm = x * M_TO_MM, v * M_TO_MM
     (lo1, lo0), (hi2, hi1, hi0) = _branch_terms(x_mm, v_mm)
 
     # Lower branch: lo1 I + lo0 = f_d.
@@ -208,15 +210,16 @@ def force_scalar(x: float, v: float, current: float) -> float:
     numpy's per-call overhead (~1 µs here against ~30 µs for four dampers).
     Same formula, same units (m, m/s, A -> N).
     """
-    x_mm, v_mm = x * _M_TO_MM, v * _M_TO_MM
+    x_mm, v_mm = x * M_TO_MM, v * M_TO_MM
     if current <= I_BRANCH:
-        t = math.tanh(_LO["a1"] * v_mm + _LO["a2"] * x_mm)
-        return ((_LO["fy"][0] * t + _LO["c"][0] * v_mm + _LO["f0"][0]) * current
-                + _LO["fy"][1] * t + _LO["c"][1] * v_mm + _LO["k"] * x_mm + _LO["f0"][1])
-    t = math.tanh(_HI["a1"] * v_mm + _HI["a2"] * x_mm)
-    q2 = _HI["fy"][0] * t + _HI["c"][0] * v_mm + _HI["f0"][0]
-    q1 = _HI["fy"][1] * t + _HI["c"][1] * v_mm + _HI["f0"][1]
-    q0 = _HI["fy"][2] * t + _HI["c"][2] * v_mm + _HI["k"] * x_mm + _HI["f0"][2]
+        t = math.tanh(LOWER_BRANCH["a1"] * v_mm + LOWER_BRANCH["a2"] * x_mm)
+        return ((LOWER_BRANCH["fy"][0] * t + LOWER_BRANCH["c"][0] * v_mm + LOWER_BRANCH["f0"][0]) * current
+                + LOWER_BRANCH["fy"][1] * t + LOWER_BRANCH["c"][1] * v_mm + LOWER_BRANCH["k"] * x_mm
+                + LOWER_BRANCH["f0"][1])
+    t = math.tanh(UPPER_BRANCH["a1"] * v_mm + UPPER_BRANCH["a2"] * x_mm)
+    q2 = UPPER_BRANCH["fy"][0] * t + UPPER_BRANCH["c"][0] * v_mm + UPPER_BRANCH["f0"][0]
+    q1 = UPPER_BRANCH["fy"][1] * t + UPPER_BRANCH["c"][1] * v_mm + UPPER_BRANCH["f0"][1]
+    q0 = UPPER_BRANCH["fy"][2] * t + UPPER_BRANCH["c"][2] * v_mm + UPPER_BRANCH["k"] * x_mm + UPPER_BRANCH["f0"][2]
     return (q2 * current + q1) * current + q0
 
 
@@ -227,18 +230,18 @@ def inverse_current_scalar(desired_force: float, x: float, v: float) -> float:
     function (the tests hold the two equal); no input checks, so the caller
     passes finite numbers (the plants guarantee a finite state).
     """
-    x_mm, v_mm = x * _M_TO_MM, v * _M_TO_MM
-    t_lo = math.tanh(_LO["a1"] * v_mm + _LO["a2"] * x_mm)
-    lo1 = _LO["fy"][0] * t_lo + _LO["c"][0] * v_mm + _LO["f0"][0]
-    lo0 = _LO["fy"][1] * t_lo + _LO["c"][1] * v_mm + _LO["k"] * x_mm + _LO["f0"][1]
+    x_mm, v_mm = x * M_TO_MM, v * M_TO_MM
+    t_lo = math.tanh(LOWER_BRANCH["a1"] * v_mm + LOWER_BRANCH["a2"] * x_mm)
+    lo1 = LOWER_BRANCH["fy"][0] * t_lo + LOWER_BRANCH["c"][0] * v_mm + LOWER_BRANCH["f0"][0]
+    lo0 = LOWER_BRANCH["fy"][1] * t_lo + LOWER_BRANCH["c"][1] * v_mm + LOWER_BRANCH["k"] * x_mm + LOWER_BRANCH["f0"][1]
     if lo1 != 0.0:
         i_lo = (desired_force - lo0) / lo1
         if I_MIN <= i_lo <= I_BRANCH:
             return i_lo
-    t_hi = math.tanh(_HI["a1"] * v_mm + _HI["a2"] * x_mm)
-    hi2 = _HI["fy"][0] * t_hi + _HI["c"][0] * v_mm + _HI["f0"][0]
-    hi1 = _HI["fy"][1] * t_hi + _HI["c"][1] * v_mm + _HI["f0"][1]
-    hi0 = _HI["fy"][2] * t_hi + _HI["c"][2] * v_mm + _HI["k"] * x_mm + _HI["f0"][2]
+    t_hi = math.tanh(UPPER_BRANCH["a1"] * v_mm + UPPER_BRANCH["a2"] * x_mm)
+    hi2 = UPPER_BRANCH["fy"][0] * t_hi + UPPER_BRANCH["c"][0] * v_mm + UPPER_BRANCH["f0"][0]
+    hi1 = UPPER_BRANCH["fy"][1] * t_hi + UPPER_BRANCH["c"][1] * v_mm + UPPER_BRANCH["f0"][1]
+    hi0 = UPPER_BRANCH["fy"][2] * t_hi + UPPER_BRANCH["c"][2] * v_mm + UPPER_BRANCH["k"] * x_mm + UPPER_BRANCH["f0"][2]
     c0 = hi0 - desired_force
     best = math.inf
     if hi2 == 0.0:

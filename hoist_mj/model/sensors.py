@@ -51,6 +51,14 @@ Noise is drawn from ``numpy.random.default_rng(seed)``, nine standard normals
 per tick (centre-of-mass accelerometer, four shoe accelerometers, four stroke
 sensors, in that order) whatever the settings, so the same seed gives the same
 noise on a channel whether or not the others use theirs.
+
+Compiled form.  :meth:`Sensors.kernel` describes the same chain for the
+compiled engine (:mod:`hoist_mj.kernels.sensors`): the filter constants and a
+noise table drawn before the run from the same generator in the same blocks
+(``_BLOCK`` ticks of ``N_CHANNELS`` normals), so tick ``k`` reads the numbers
+:meth:`Sensors.observe` would draw at its ``k``-th call; the kernel repeats
+``observe``'s operations in the same order, and the two engines agree to the
+last bit (``tests/test_realism_compiled.py``).
 """
 
 from __future__ import annotations
@@ -215,6 +223,28 @@ class Sensors:
         self._v_prev, self._d_prev = vl, d
         rate = np.array(self._rate)
         return Measured(acc_m, np.array(self._v_hat), self._neg_side * rate, d_m, rate)
+
+    def noise_table(self, n_ticks: int) -> np.ndarray:
+        """The standard normals ``observe`` draws over ``n_ticks + 1`` ticks after ``reset()``, one row per tick
+        (shape ``(rows, N_CHANNELS)``, ``rows >= n_ticks + 1``: whole blocks, as drawn)."""
+        rng = np.random.default_rng(self.params.seed)
+        blocks = -(-(int(n_ticks) + 1) // _BLOCK)
+        return np.concatenate([rng.standard_normal((_BLOCK, N_CHANNELS)) for _ in range(blocks)])
+
+    def kernel(self, n_ticks: int):
+        """The compiled form of this chain for a run of ``n_ticks`` (a ``hoist_kernels.parts.StageKernel`` of
+        :mod:`hoist_mj.kernels.sensors`), state at reset; ``None`` for a subclass that measures otherwise."""
+        kind = type(self)
+        if kind.observe is not Sensors.observe or kind.reset is not Sensors.reset:
+            return None
+        from hoist_kernels.parts import StageKernel
+        from hoist_mj.kernels import sensors as sk
+
+        p = self.params
+        noise = np.zeros((0, N_CHANNELS)) if self.ideal else self.noise_table(n_ticks)
+        params = sk.params(self.control_period, p.acc_bias, p.acc_noise, p.stroke_noise, self.estimated, self.ideal,
+                           self._alpha, self._g, self._beta, self._neg_side, noise)
+        return StageKernel(sk.sensors, params=params, state=sk.reset_state())
 
     def __repr__(self) -> str:
         return f"Sensors({self.params}, control_period={self.control_period:g})"

@@ -5,7 +5,9 @@ The loop (:mod:`hoist_mj.sim.loop`) is given one of these with the controller
 tick it checks the controller's four commands (:meth:`check`) and turns them
 into the four forces ``f_i`` (N, ``f_i > 0`` pushes shoe ``i`` and the
 container apart) at each shoe's buffer deflection and rate (:meth:`forces`).
-A new kind of actuator is one class here and one line in :data:`ACTUATORS`.
+A new kind of actuator is one class here and one line in :data:`ACTUATORS`;
+its compiled form (``kernel()``, optional: without it a run uses the Python
+engine) is a check and a force kernel in :mod:`hoist_mj.kernels.actuation`.
 """
 
 from __future__ import annotations
@@ -67,13 +69,15 @@ class MRDampers:
         return np.array([f(d[0], dr[0], c[0]), f(d[1], dr[1], c[1]), f(d[2], dr[2], c[2]), f(d[3], dr[3], c[3])])
 
     def kernel(self):
-        """The compiled form (``hoist_mj.kernels.actuation``), or ``None`` for a subclass that acts otherwise."""
+        """The compiled form (an ``ActuatorKernel`` of ``hoist_mj.kernels.actuation``), or ``None`` for a
+        subclass that acts otherwise."""
         if not _kernel_matches(self, MRDampers):
             return None
+        from hoist_kernels.parts import ActuatorKernel
         from hoist_mj.kernels import actuation
         from hoist_mj.kernels import mr_damper as damper_kernels
 
-        return actuation.ActuatorKernel(actuation.mr_dampers, damper_kernels.coefficients())
+        return ActuatorKernel(actuation.mr_dampers_check, actuation.mr_dampers_force, damper_kernels.coefficients())
 
 
 class NoDampers:
@@ -95,12 +99,14 @@ class NoDampers:
         return self._ZERO
 
     def kernel(self):
-        """The compiled form (``hoist_mj.kernels.actuation``), or ``None`` for a subclass that acts otherwise."""
+        """The compiled form (an ``ActuatorKernel`` of ``hoist_mj.kernels.actuation``), or ``None`` for a
+        subclass that acts otherwise."""
         if not _kernel_matches(self, NoDampers):
             return None
+        from hoist_kernels.parts import ActuatorKernel
         from hoist_mj.kernels import actuation
 
-        return actuation.ActuatorKernel(actuation.no_dampers, np.zeros(0))
+        return ActuatorKernel(actuation.accept_any, actuation.no_force, np.zeros(0))
 
 
 class IdealForce:
@@ -138,12 +144,14 @@ class IdealForce:
         return commands
 
     def kernel(self):
-        """The compiled form (``hoist_mj.kernels.actuation``), or ``None`` for a subclass that acts otherwise."""
+        """The compiled form (an ``ActuatorKernel`` of ``hoist_mj.kernels.actuation``), or ``None`` for a
+        subclass that acts otherwise."""
         if not _kernel_matches(self, IdealForce):
             return None
+        from hoist_kernels.parts import ActuatorKernel
         from hoist_mj.kernels import actuation
 
-        return actuation.ActuatorKernel(actuation.ideal_force, np.array([self.max_force]))
+        return ActuatorKernel(actuation.ideal_force_check, actuation.ideal_force, np.array([self.max_force]))
 
 
 #: Actuator kinds by the name a controller gives in ``Controller.actuator``.

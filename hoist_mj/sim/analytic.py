@@ -8,7 +8,7 @@ from hoist_mj.model.guide import shoe_excitation, shoe_side_signs
 from hoist_mj.model.params import Config
 from hoist_mj.model.statespace import N_Q, N_X, container_point_matrix, deflection_matrix, discretize, state_space
 from hoist_mj.sim.events import Events, detect_events
-from hoist_mj.sim.plant import SIGNAL_UNITS, PlantReadings, open_loop
+from hoist_mj.sim.plant import SIGNAL_UNITS, PlantReadings, advance_failure, open_loop
 from hoist_mj.sim.signals import SimResult
 
 
@@ -28,6 +28,7 @@ class AnalyticPlant:
         t_all = np.arange(scenario.n_ticks + 2) * self.dt
         x_r, xd_r = shoe_excitation(t_all, hoist, scenario)
         self._W_all = np.hstack([x_r, xd_r])
+        self._compiled_inputs = None  # the compiled loop's arrays, built on its first run
         self.reset()
 
     def reset(self) -> None:
@@ -78,6 +79,14 @@ class AnalyticPlant:
         roller spring in tension, where a real roller would lift off."""
         return detect_events(signals, self.config)
 
+    def compiled(self) -> _CompiledAnalytic | None:
+        """This plant's compiled form: its closed loop for the compiled engine (``hoist_mj.sim.compiled``);
+        ``None`` for a subclass that steps or reads differently (it runs on the Python engine)."""
+        kind = type(self)
+        if any(getattr(kind, name) is not getattr(AnalyticPlant, name) for name in _STEPPING):
+            return None
+        return _CompiledAnalytic(self)
+
     def read(self) -> PlantReadings:
         hoist = self.config.hoist
         q, qd = self.x[:N_Q], self.x[N_Q:]
@@ -95,6 +104,81 @@ class AnalyticPlant:
             container_v_at_shoe=self.G @ qd,
             roller_force=roller, tyre_force=roller.copy(), drive_force=0.0,
         )
+
+
+#: The methods the compiled loop stands in for: a subclass overriding one runs on the Python engine.
+_STEPPING = ("reset", "read", "set_damper_forces", "advance", "acceleration", "roller_force")
+_PROGRESS_EVERY = 100
+#: Ticks per compiled call at most: Ctrl-C is seen between calls (~10 ms of ticks here).
+_CHUNK_TICKS = 20_000
+
+
+class _CompiledAnalytic:
+    """An :class:`AnalyticPlant`'s closed loop on the compiled engine (:mod:`hoist_mj.kernels.analytic_loop`)."""
+
+    def __init__(self, plant: AnalyticPlant):
+        self.plant = plant
+
+    def _inputs(self, n: int) -> dict:
+        # The matrices and the excitation's terms depend on the plant alone: built once per plant.
+        plant = self.plant
+        if plant._compiled_inputs is None:
+            from hoist_mj.kernels import analytic_loop as al
+
+            c = np.ascontiguousarray
+            A, B, S, G = (c(a, dtype=np.float64) for a in (plant.A, plant.B, plant.S, plant.G))
+            MT = c(np.hstack([plant.Phi, plant.Gu]).T, dtype=np.float64)
+            W = c(plant._W_all[:n], dtype=np.float64)
+            E, r_acc = np.zeros((n, MT.shape[1])), np.zeros(n)
+            al.excitation_terms(c(plant.Gw0, dtype=np.float64), c(plant.Gw1, dtype=np.float64),
+                                c(plant.R[S.shape[1]], dtype=np.float64), W, E, r_acc)
+            h = plant.config.hoist
+            plant._compiled_inputs = {"A": A, "B": B, "MT": MT, "S": S, "G": G, "W": W, "E": E, "r_acc": r_acc,
+                                      "side": c(plant.side_sign, dtype=np.float64),
+                                      "consts": np.array([plant.dt, h.preload, h.k_r, h.c_r])}
+        return plant._compiled_inputs
+
+    def run(self, chain, *, label: str, progress=None, refused=None) -> dict[str, np.ndarray]:
+        """The recorded signals of one run with the compiled control ``chain`` (``hoist_kernels.chain.Chain``),
+        the commands under ``"command"``; ``refused(command, tick)`` raises for commands the actuator refused."""
+        from hoist_kernels.chain import W_COMMAND
+        from hoist_mj.kernels import analytic_loop as al
+
+        plant = self.plant
+        plant.reset()
+        n = plant.config.scenario.n_ticks + 1
+        dt = plant.dt
+        p = self._inputs(n)
+        chain_iw, chain_w = chain.pack()
+        n_x = len(plant.x)
+        z = np.zeros(p["MT"].shape[0])
+        z[:n_x], z[n_x:n_x + 4] = plant.x, plant.u
+        scalars = np.zeros((len(al.SCALARS), n))
+        per_shoe = np.zeros((len(al.PER_SHOE), n, 4))
+        stop = np.zeros(2, dtype=np.int64)
+        step = _CHUNK_TICKS if progress is None else _PROGRESS_EVERY
+        for k0 in range(0, n, step):
+            k1 = min(k0 + step, n)
+            al.run_ticks(k0, k1, p["A"], p["B"], p["MT"], p["S"], p["G"], p["W"], p["E"], p["r_acc"], p["side"],
+                         chain_iw, chain_w, z, p["consts"], scalars, per_shoe, stop)
+            if stop[0] == 1:
+                k = int(stop[1])
+                refused(chain_w[W_COMMAND:W_COMMAND + 4].copy(), k)
+                raise AssertionError(f"the compiled chain refused commands at tick {k} that the actuator accepts")
+            if stop[0] == 2:
+                k = int(stop[1])
+                plant.k, plant.x = k, z[:n_x].copy()
+                exc = FloatingPointError(f"analytic model diverged at t = {plant.time:.4f} s (non-finite state)")
+                raise advance_failure(plant, label, k, dt, exc) from exc
+            if progress is not None:
+                for k in range(k0, k1, _PROGRESS_EVERY):
+                    progress(k, n - 1)
+        plant.k, plant.x, plant.u = n - 1, z[:n_x].copy(), z[n_x:n_x + 4].copy()
+        plant._w = plant._excitation(n - 1)
+        out = dict(zip(al.SCALARS, scalars))
+        out.update(zip(al.PER_SHOE, per_shoe))
+        out["drive_force"] = np.zeros(n)
+        return out
 
 
 def simulate(config: Config, damper_forces=None) -> SimResult:

@@ -19,11 +19,12 @@ the one under the forces just applied.
 Two engines run that loop.  ``engine="python"`` calls the plant, the
 controller and the actuation through their Python methods every tick (any
 user-written :class:`controllers.Controller` runs this way).  ``"auto"`` (the
-default) runs the per-tick work compiled (:mod:`hoist_mj.sim.compiled`) when the
-controller and the actuation offer kernels, the plant is a built-in one and
-the damper lag and the sensors are ideal, and falls back to the Python engine
-otherwise; the two record the same
-signals (held equal to 1e-9 by the tests) and fail with the same messages.
+default) runs the per-tick work compiled (:mod:`hoist_mj.sim.compiled`) when
+every part of the run offers a compiled form (the plant, the controller, the
+actuation, and the scenario's damper lag and sensor chain when they are not
+ideal), and falls back to the Python engine otherwise; the two record the same
+signals (held equal to 1e-9 by the tests, on the prototype to the last bit)
+and fail with the same messages.
 """
 
 from __future__ import annotations
@@ -65,8 +66,7 @@ def run(config: Config, controller: Controller | str, plant=None, *, plant_kind:
     progress : optional ``callback(tick, n_ticks)``, called every 100 ticks.
     observer : optional ``callback(tick, plant)`` at every tick, after the forces
         are set and before the plant advances (e.g. to keep joint positions for
-        an animation); a run with an observer uses the Python engine, and so
-        does one with a damper lag or a sensor chain that is not ideal.
+        an animation); a run with an observer uses the Python engine.
     engine : ``"auto"`` (compiled when the controller and the actuation have
         kernels, else Python) or ``"python"`` (always the Python engine).
 
@@ -118,14 +118,13 @@ def run(config: Config, controller: Controller | str, plant=None, *, plant_kind:
 
     label = f"with controller {name!r}"
     wall0 = time.perf_counter()
-    kernels = None
-    if engine == "auto" and observer is None and lag is None and sensors is None:
+    parts = None
+    if engine == "auto" and observer is None:
         from hoist_mj.sim import compiled
 
-        kernels = compiled.kernels_for(plant, controller, actuation)
-    if kernels is not None:
-        rec = compiled.record_compiled(plant, config, controller, actuation, *kernels, label=label,
-                                       progress=progress)
+        parts = compiled.compiled_parts(plant, controller, actuation, lag, sensors, sc.n_ticks)
+    if parts is not None:
+        rec = compiled.run_compiled(*parts, config, controller, actuation, label=label, progress=progress)
         command = rec.pop("command")
         if keep_current:
             currents[:] = command
@@ -134,7 +133,7 @@ def run(config: Config, controller: Controller | str, plant=None, *, plant_kind:
     wall = time.perf_counter() - wall0
     rec["current"] = currents
     meta = {"controller": name, "actuator": actuation.name, "plant": type(plant).__name__,
-            "engine": "python" if kernels is None else "compiled", "wall_time_s": wall,
+            "engine": "python" if parts is None else "compiled", "wall_time_s": wall,
             "ticks": config.scenario.n_ticks, "control_period_s": config.scenario.control_period,
             "physics_substeps": config.scenario.substeps, "events": plant.events(rec).as_dict()}
     return SimResult(rec, {k: SIGNAL_UNITS[k] for k in rec}, meta)

@@ -23,7 +23,7 @@ from hoist_mj.model.params import Config
 from hoist_mj.sim.contact import SHOES
 from hoist_mj.sim.events import Events, detect_events
 from hoist_mj.sim.guide_faces import GuideWindow, face_layout
-from hoist_mj.sim.plant import SIGNAL_UNITS, PlantReadings, open_loop
+from hoist_mj.sim.plant import SIGNAL_UNITS, PlantReadings, advance_failure, open_loop
 from hoist_mj.sim.prototype_model import build_spec, contact_stiffness_from
 from hoist_mj.sim.signals import SimResult
 
@@ -257,6 +257,116 @@ class Prototype:
     def events(self, signals: dict) -> Events:
         """Contact losses, end-stop hits and energy runaway of a run with these recorded signals."""
         return detect_events(signals, self.config)
+
+    # -- compiled engine ------------------------------------------------
+    def compiled(self) -> _CompiledPrototype | None:
+        """This plant's compiled form: its tick loop for the compiled engine (``hoist_mj.sim.compiled``).
+
+        ``None`` when a subclass steps or reads differently (it runs on the Python
+        engine) or when MuJoCo's C functions cannot be reached
+        (:func:`hoist_mj.sim.mujoco_api.step_functions`).  The compiled loop makes
+        the MuJoCo calls the Python engine's amount to, so both record the same
+        signals to the last bit.
+        """
+        kind = type(self)
+        if any(getattr(kind, name) is not getattr(Prototype, name) for name in _STEPPING):
+            return None
+        from hoist_mj.sim.mujoco_api import step_functions
+
+        functions = step_functions()
+        return None if functions is None else _CompiledPrototype(self, functions)
+
+
+#: The methods the compiled loop stands in for: a subclass overriding one runs on the Python engine.
+_STEPPING = ("reset", "read", "set_damper_forces", "advance", "acceleration", "roller_force", "prepare_tick")
+#: Ticks per compiled call at most: Ctrl-C is seen between calls (a call of 1000 ticks is ~20 ms here).
+_CHUNK_TICKS = 1000
+_PROGRESS_EVERY = 100
+
+
+class _CompiledPrototype:
+    """A :class:`Prototype`'s tick loop on the compiled engine (:mod:`hoist_mj.kernels.prototype_loop`).
+
+    :meth:`run` steps the whole run in compiled calls of up to ``_CHUNK_TICKS``
+    ticks; between calls it sets up the next tick when the plant needs it (a
+    guide window, a hoisting cycle: one tick per call then), reports progress
+    every 100 ticks (after the period into the next tick passed its checks, as
+    the Python engine does) and raises the plant's own errors.
+    """
+
+    def __init__(self, plant: Prototype, functions: dict[str, int]):
+        self.plant = plant
+        self.functions = functions
+
+    def run(self, chain, *, label: str, progress=None, refused=None) -> dict[str, np.ndarray]:
+        """The recorded signals of one run with the compiled control ``chain`` (``hoist_kernels.chain.Chain``),
+        the commands under ``"command"``; ``refused(command, tick)`` raises for commands the actuator refused."""
+        from hoist_kernels.chain import W_COMMAND
+        from hoist_mj.kernels import prototype_loop as pl
+        from hoist_mj.sim.mujoco_api import disableflags_address
+
+        plant = self.plant
+        plant.reset()
+        m, d, ix = plant.model, plant.data, plant.idx
+        n = plant.config.scenario.n_ticks + 1
+        last, dt = n - 1, plant.dt
+        hist = np.empty((n, m.nsensordata))
+        out = np.zeros((n, 8))
+        iw, w = pl.layout(m, d, self.functions, disableflags_address(m), int(mujoco.mjtDisableBit.mjDSBL_SENSOR),
+                          int(mujoco.mjtStage.mjSTAGE_VEL), chain.reads_acc, plant.substeps - 1, ix.acc,
+                          ix.cont_vel_at_shoe, ix.shoe_v, ix.shoe_pos, ix.shoe_vel, ix.dampers,
+                          [int(x) for x in _FATAL_WARNINGS], plant._adr_x, plant._adr_theta, plant._limit_x,
+                          plant._limit_theta, dt, hist, out)
+        chain_iw, chain_w = chain.pack()
+        stop = np.zeros(1, dtype=np.int64)
+
+        def ticks(k0: int, k1: int) -> None:
+            status = pl.run_ticks(k0, k1, iw, w, chain_iw, chain_w, stop)
+            if status == pl.OK:
+                return
+            k = int(stop[0])
+            plant.k = k
+            if status == pl.REFUSED:
+                refused(chain_w[W_COMMAND:W_COMMAND + 4].copy(), k)
+                raise AssertionError(f"the compiled chain refused commands at tick {k} that the actuator accepts")
+            try:  # the period that led to tick k failed
+                if status == pl.WARNING:
+                    plant._raise_warning()
+                plant._raise_bounds()
+            except FloatingPointError as exc:
+                raise advance_failure(plant, label, k, dt, exc) from exc
+
+        prepare = plant.guide_window is not None or plant._cycle is not None
+        k = 0
+        while k < n:
+            if prepare:  # the plant sets up each tick in Python
+                k1 = k + 1
+            else:  # a chunk, ending at the tick after the next progress report if one is wanted
+                k1 = min(n, k + _CHUNK_TICKS)
+                if progress is not None:
+                    k1 = min(k1, ((k + _PROGRESS_EVERY - 1) // _PROGRESS_EVERY) * _PROGRESS_EVERY + 1)
+            ticks(k, k1)
+            if prepare and k1 < n:
+                plant.k = k1
+                plant.prepare_tick()
+            k = k1
+            if progress is not None and (k - 1) % _PROGRESS_EVERY == 0:
+                if k < n:
+                    ticks(k, k)  # the period into tick k passes its checks before tick k - 1 is reported
+                progress(k - 1, last)
+        plant.k = last
+        plant._fresh = _FRESH_ALL  # forward dynamics current, the last forces included
+        h = plant.config.hoist
+        return {
+            "x_c": hist[:, ix.pos].copy(), "theta": hist[:, ix.pitch].copy(),
+            "v_c": hist[:, ix.vel].copy(), "omega": hist[:, ix.pitch_rate].copy(), "acc": hist[:, ix.acc].copy(),
+            "shoe_x": hist[:, ix.shoe_x] - plant.rest_shoe_x, "shoe_v": hist[:, ix.shoe_v],
+            "deflection": hist[:, ix.shoe_pos], "deflection_rate": hist[:, ix.shoe_vel],
+            "container_v_at_shoe": hist[:, ix.cont_vel_at_shoe], "roller_force": hist[:, ix.roller_force],
+            "tyre_force": h.preload + plant.k_t * hist[:, ix.tyre_pos] + h.c_r * hist[:, ix.tyre_vel],
+            "drive_force": hist[:, ix.drive_force].copy(),
+            "command": out[:, :4].copy(), "damper_force": out[:, 4:].copy(),
+        }
 
 
 # --------------------------------------------------------------- simulate

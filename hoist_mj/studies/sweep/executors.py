@@ -241,7 +241,8 @@ def _warm() -> int:
     # Import what a case needs (MuJoCo, SciPy, the controllers, the compiled
     # engine's kernels: numba and its cache) so no case pays for it.
     from controllers.kernels import fuzzy_skyhook, passive, pid, skyhook  # noqa: F401
-    from hoist_mj.kernels import actuation, analytic_loop, prototype_tick  # noqa: F401
+    from hoist_kernels import chain  # noqa: F401
+    from hoist_mj.kernels import actuation, analytic_loop, prototype_loop  # noqa: F401
     from hoist_mj.model import statespace  # noqa: F401
     from hoist_mj.sim import compiled, loop, prototype  # noqa: F401
     return os.getpid()

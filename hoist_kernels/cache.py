@@ -13,7 +13,8 @@ PID law calls the damper's inverse model), so :func:`check_sources` hashes the
 text of every kernel module (``KERNEL_DIRS``) and, when the hash differs from
 the one recorded next to the cache, deletes the cache entries of those
 directories (wherever numba keeps them, :func:`cache_dirs`) before anything
-is loaded.  It runs once, on the first import of :mod:`hoist_mj.kernels`.
+is loaded.  It runs once, on the first import of :mod:`hoist_kernels` (which
+every kernel module imports first).
 
 When no cache directory is writable (numba then tries a per-user directory;
 if that fails too it refuses ``cache=True``), kernels are compiled in memory
@@ -27,9 +28,10 @@ from pathlib import Path
 
 import numba
 
-_ROOT = Path(__file__).resolve().parents[2]
-#: Every directory holding kernel modules: a new kernel file there is covered automatically.
-KERNEL_DIRS = (_ROOT / "hoist_mj" / "kernels", _ROOT / "controllers" / "kernels")
+_ROOT = Path(__file__).resolve().parents[1]
+#: Every directory holding kernel modules: this package, the laws', and the plants' and the hardware's.
+#: A new kernel file in one of them is covered automatically; a new directory of kernels needs a line here.
+KERNEL_DIRS = (_ROOT / "hoist_kernels", _ROOT / "controllers" / "kernels", _ROOT / "hoist_mj" / "kernels")
 #: File in each cache directory holding the hash of the sources its entries came from.
 STAMP_NAME = "kernel-sources.sha256"
 

@@ -14,10 +14,19 @@ typing and unboxing a function argument costs 5-70 µs per call from Python
 For the same reason a per-tick kernel can be given the addresses of the
 buffers it works on (:data:`float64_pointer`), which numba does not need to
 unbox from Python objects on each call.
+
+A compiled loop can also call a C library's functions by address
+(:data:`call_c_md`, :data:`call_c_mdii`: ``void f(void*, void*[, int, int])``,
+MuJoCo's ``mj_step1(m, d)`` or ``mj_forwardSkip(m, d, stage, skipsensor)``).
+The addresses are arguments, not constants, so the kernel still caches (numba
+refuses to cache code holding a ctypes function as a global).  The callee runs
+as it would from C: a MuJoCo error (``mju_error``) there is MuJoCo's default,
+which prints the message and ends the process, not the bindings' exception.
 """
 
 from __future__ import annotations
 
+from llvmlite import ir
 from numba import types
 from numba.core import cgutils
 from numba.extending import intrinsic
@@ -79,3 +88,34 @@ def _array_at(dtype):
 #: ``MjData`` array, say) that costs nothing to pass.
 float64_pointer = _array_at(types.float64)
 int32_pointer = _array_at(types.int32)
+
+
+def _c_codegen(n_ints: int):
+    def codegen(context, builder, call_sig, llargs):
+        ptr = ir.IntType(8).as_pointer()
+        int32 = ir.IntType(32)
+        fnty = ir.FunctionType(ir.VoidType(), [ptr, ptr] + [int32] * n_ints)
+        fn = builder.inttoptr(llargs[0], fnty.as_pointer())
+        values = [builder.inttoptr(llargs[1], ptr), builder.inttoptr(llargs[2], ptr)]
+        values += [builder.trunc(v, int32) for v in llargs[3:]]
+        builder.call(fn, values)
+        return context.get_dummy_value()
+
+    return codegen
+
+
+@intrinsic
+def call_c_md(typingctx, address, p, q):
+    """``call_c_md(address, p, q)``: call ``void f(void* p, void* q)`` at ``address`` (three int64)."""
+    if not all(a == types.int64 for a in (address, p, q)):
+        return None
+    return types.void(address, p, q), _c_codegen(0)
+
+
+@intrinsic
+def call_c_mdii(typingctx, address, p, q, i, j):
+    """``call_c_mdii(address, p, q, i, j)``: call ``void f(void* p, void* q, int i, int j)`` at ``address``
+    (five int64; ``i`` and ``j`` truncated to C ints)."""
+    if not all(a == types.int64 for a in (address, p, q, i, j)):
+        return None
+    return types.void(address, p, q, i, j), _c_codegen(2)
