@@ -353,6 +353,12 @@ class FuzzySkyhook(Controller):
         if not self.kernel_matches(FuzzySkyhook):
             return None
         sets = (self.v_sets, self.vr_sets, self.i_sets)
+        # The description is rebuilt only when something it is built from changed (a run reuses it:
+        # the engine copies its arrays); the key is every input's content.
+        key = (self.v_gain, self.vr_gain, self.out_gain, self.rules.tobytes(), *(s.tobytes() for s in sets))
+        cached = getattr(self, "_kernel_cache", None)
+        if cached is not None and cached[0] == key:
+            return cached[1]
         if not all(np.array_equal(s, triangles(s[:, 1])) for s in sets):
             return None
         from controllers.kernels import fuzzy_skyhook as fk
@@ -361,7 +367,9 @@ class FuzzySkyhook(Controller):
         params = fk.params(self.v_sets[:, 1], self.vr_sets[:, 1], self.i_sets[:, 1], self.rules, self.v_gain,
                            self.vr_gain, self.out_gain, CURRENT_MIN, CURRENT_MAX)
         # The state is the kernel's scratch space for the output sets' activations.
-        return LawKernel(fk.fuzzy_skyhook, params=params, state=np.zeros(len(self.i_sets)))
+        spec = LawKernel(fk.fuzzy_skyhook, params=params, state=np.zeros(len(self.i_sets)))
+        self._kernel_cache = (key, spec)
+        return spec
 
     # ---------------------------------------------------- scikit-fuzzy path
     def control_system(self):

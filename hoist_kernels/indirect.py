@@ -31,15 +31,27 @@ from numba import types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
+_ADDRESSES: dict = {}
+
 
 def jit_address(dispatcher, signature) -> int:
-    """Address of ``dispatcher``'s compiled body for ``signature`` (it must have been compiled for it)."""
+    """Address of ``dispatcher``'s compiled body for ``signature`` (it must have been compiled for it).
+
+    Kept per (function, signature) for the process: a compiled body does not move,
+    and the lookup costs tens of µs, which every run would pay for every part.
+    """
+    key = (id(dispatcher), signature)
+    hit = _ADDRESSES.get(key)
+    if hit is not None and hit[0] is dispatcher:
+        return hit[1]
     try:
         cres = dispatcher.overloads[signature.args]
-    except (AttributeError, KeyError):
+    except (AttributeError, KeyError, TypeError):
         raise TypeError(f"{getattr(dispatcher, '__name__', dispatcher)!r} is not a numba function compiled "
                         f"for the kernel signature {signature}") from None
-    return cres.library.get_pointer_to_function(cres.fndesc.llvm_func_name)
+    address = cres.library.get_pointer_to_function(cres.fndesc.llvm_func_name)
+    _ADDRESSES[key] = (dispatcher, address)  # the dispatcher held: its id cannot be reused for another
+    return address
 
 
 def indirect_caller(signature):
@@ -83,11 +95,14 @@ def _array_at(dtype):
     return pointer
 
 
-#: ``float64_pointer(address)``, ``int32_pointer(address)``: typed pointers for
-#: ``numba.carray(pointer, n)``, a view of a buffer the caller keeps alive (an
-#: ``MjData`` array, say) that costs nothing to pass.
+#: ``float64_pointer(address)``, ``int32_pointer(address)``, ``int64_pointer(address)``: typed
+#: pointers for ``numba.carray(pointer, n)``, a view of a buffer the caller keeps alive (an
+#: ``MjData`` array, say) that costs nothing to pass: it carries no reference count, so
+#: slicing it or passing it to another compiled function makes no atomic operation (an
+#: array numba owns costs two per slice or call, ~10 ns, which a per-tick path notices).
 float64_pointer = _array_at(types.float64)
 int32_pointer = _array_at(types.int32)
+int64_pointer = _array_at(types.int64)
 
 
 def _c_codegen(n_ints: int):

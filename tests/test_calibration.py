@@ -31,19 +31,76 @@ def configs():
     return [a, b]
 
 
-@pytest.mark.parametrize("controller", ["none", "fuzzy_skyhook", "pid"])
+@pytest.mark.parametrize("controller", ["none", "fuzzy_skyhook", "pid", "clipped_optimal", "active_skyhook"])
 def test_batch_equals_the_reference_loop(configs, controller):
-    # Same equations and controllers, products grouped per batch member instead
-    # of one matrix at a time: round-off only, amplified a little by the
-    # controllers' switching (the PID's inverse-model branch choice): 1e-9 of
-    # the peak acceleration.
+    # Each member runs on the compiled engine's own parts, as cosim.run does on the analytic
+    # plant: equal to the bit.  And the Python engine (the reference loop, numpy's products):
+    # round-off only, amplified a little by the controllers' switching (the PID's
+    # inverse-model branch choice): 1e-9 of the peak acceleration.
     batch = run_batch(configs, controller)
     for b, cfg in enumerate(configs):
-        ref = cosim.run(cfg, controller, plant_kind="analytic")
+        same = cosim.run(cfg, controller, plant_kind="analytic")
+        assert same.meta["engine"] == "compiled"
+        np.testing.assert_array_equal(batch.acc[b], same["acc"])
+        np.testing.assert_array_equal(batch.x_c[b], same["x_c"])
+        assert batch.min_roller_force[b] == np.min(same["roller_force"])
+        ref = cosim.run(cfg, controller, plant_kind="analytic", engine="python")
         scale = np.max(np.abs(ref["acc"]))
         assert np.max(np.abs(batch.acc[b] - ref["acc"])) <= 1e-9 * scale
         np.testing.assert_allclose(batch.v_c[b], ref["v_c"], rtol=0, atol=1e-9 * np.max(np.abs(ref["v_c"])))
         assert batch.min_roller_force[b] == pytest.approx(np.min(ref["roller_force"]), rel=1e-9)
+
+
+def _each_alone(configs, controller="fuzzy_skyhook"):
+    return [cosim.run(c, controller, plant_kind="analytic")["acc"] for c in configs]
+
+
+def test_batch_members_differing_only_in_a_second_fault_see_their_own_guides():
+    # The guide excitation is shared between members that see the same one: it must be keyed on
+    # every fault, not the first alone (a bump on guide B after the step changes only the second).
+    import dataclasses
+
+    from hoist_mj.model.faults import Bump
+    from hoist_mj.model.params import check_config
+
+    one = with_overrides(default_config(), {"scenario.duration": 2.0})
+    faults = (one.fault, Bump(side="B", position=one.fault.position + 4.0, height=0.01))
+    two = one._replace(faults=faults, scenario=dataclasses.replace(one.scenario, faults=faults))
+    check_config(two)
+    batch = run_batch([one, two], "fuzzy_skyhook")
+    alone = _each_alone([one, two])
+    assert not np.array_equal(alone[0], alone[1])  # the second fault matters
+    for b in range(2):
+        np.testing.assert_array_equal(batch.acc[b], alone[b])
+
+
+def test_batch_members_differing_only_in_the_hoisting_cycle_see_their_own_guides():
+    base = with_overrides(default_config(), {"scenario.duration": 2.0})
+    slow = with_overrides(base, {"scenario.profile": "trapezoid", "scenario.acceleration": 5.0,
+                                 "fault.position": 6.0})
+    fast = with_overrides(slow, {"scenario.acceleration": 9.0})
+    batch = run_batch([slow, fast], "fuzzy_skyhook")
+    alone = _each_alone([slow, fast])
+    assert not np.array_equal(alone[0], alone[1])
+    for b in range(2):
+        np.testing.assert_array_equal(batch.acc[b], alone[b])
+
+
+def test_excitation_key_names_everything_the_excitation_reads():
+    from hoist_mj.model.guide import excitation_key, sampled_excitation
+
+    cfg = default_config()
+    key = excitation_key(cfg.hoist, cfg.scenario)
+    # What the excitation does not read leaves the key (and the excitation) alone ...
+    heavier = with_overrides(cfg, {"hoist.m": 15000.0, "hoist.k_s": 7e5})
+    assert excitation_key(heavier.hoist, heavier.scenario) == key
+    np.testing.assert_array_equal(sampled_excitation(heavier.hoist, heavier.scenario),
+                                  sampled_excitation(cfg.hoist, cfg.scenario))
+    # ... and everything it reads changes it.
+    for over in ({"hoist.l_h1": 3.0}, {"hoist.roller_radius": 0.16}, {"fault.height": 0.01},
+                 {"scenario.speed": 8.0}, {"scenario.profile": "trapezoid"}, {"scenario.start_height": -1.0}):
+        other = with_overrides(cfg, over)
+        assert excitation_key(other.hoist, other.scenario) != key, over
 
 
 def test_batch_controller_arguments_reach_the_controller(configs):
@@ -68,7 +125,7 @@ def test_step_on_guide_b_is_the_mirror_image(configs, controller):
 
 
 def test_batch_refuses_bad_input(configs):
-    with pytest.raises(ValueError, match="controller = 'lqr' is invalid: allowed one of none, fuzzy_skyhook, pid"):
+    with pytest.raises(ValueError, match="controller = 'lqr' is invalid: allowed one of none, passive_off, "):
         run_batch(configs, "lqr")
     with pytest.raises(ValueError, match="configs is empty"):
         run_batch([], "none")

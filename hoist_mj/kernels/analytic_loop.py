@@ -14,7 +14,8 @@ here, the same chain the prototype's loop runs.
 
 The signals are written into two preallocated arrays, one row per signal:
 ``scalars`` (:data:`SCALARS`, each ``(n,)``) and ``per_shoe`` (:data:`PER_SHOE`,
-each ``(n, 4)``); ``stop`` receives ``[status, tick]`` (status 0 finished, 1 the
+each ``(n, 4)``; the tyre force is the roller force on this model, not written
+twice); ``stop`` receives ``[status, tick]`` (status 0 finished, 1 the
 actuator refused the law's commands at that tick (left in the chain's
 buffer), 2 the state became non-finite while advancing to that tick).
 
@@ -32,17 +33,18 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import types
+from numba import carray, types
 
 from hoist_kernels import chain
 from hoist_kernels.cache import kernel_jit
+from hoist_kernels.indirect import float64_pointer, int64_pointer
 from hoist_kernels.parts import OBS_ACC, OBS_DEFLECTION, OBS_DEFLECTION_RATE, OBS_T, OBS_V, OBS_VR
 
 #: Rows of ``scalars`` and of ``per_shoe``.
 SCALARS = ("x_c", "theta", "v_c", "omega", "acc")
-PER_SHOE = ("shoe_x", "shoe_v", "deflection", "deflection_rate", "container_v_at_shoe", "roller_force", "tyre_force",
-            "command", "damper_force")
-_SX, _SV, _DEFL, _RATE, _CONT_V, _ROLLER, _TYRE, _CMD, _FORCE = range(len(PER_SHOE))
+PER_SHOE = ("shoe_x", "shoe_v", "deflection", "deflection_rate", "container_v_at_shoe", "roller_force", "command",
+            "damper_force")
+_SX, _SV, _DEFL, _RATE, _CONT_V, _ROLLER, _CMD, _FORCE = range(len(PER_SHOE))
 
 _A1 = types.float64[::1]
 _A2 = types.float64[:, ::1]
@@ -92,11 +94,14 @@ def run_ticks(k0, k1, A, B, MT, S, G, W, E, r_acc, side, chain_iw, chain_w, z, p
     x = z[:n_x]
     u = z[n_x:]
     x_new = np.empty(n_x)
+    # The chain's buffers as views without a reference count: the per-tick call and its slices then
+    # make no atomic operation (see hoist_kernels.indirect); the caller keeps both arrays alive.
+    chain_iw = carray(int64_pointer(chain_iw.ctypes.data), chain_iw.size)
+    chain_w = carray(float64_pointer(chain_w.ctypes.data), chain_w.size)
     obs = chain_w[chain.W_TRUE:chain.W_TRUE + chain.OBS_SIZE]
     command = chain_w[chain.W_COMMAND:chain.W_COMMAND + 4]
     force = chain_w[chain.W_FORCE:chain.W_FORCE + 4]
     for k in range(k0, k1):
-        w = W[k]
         # Read-outs at x_k under the forces last set (acc row of A x + B u + R w).
         s1 = 0.0
         for j in range(n_x):
@@ -116,14 +121,13 @@ def run_ticks(k0, k1, A, B, MT, S, G, W, E, r_acc, side, chain_iw, chain_w, z, p
                 rate += S[i, j] * x[n_q + j]
                 cont_v += G[i, j] * x[n_q + j]
             sx, sv = x[2 + i], x[n_q + 2 + i]
-            roller = preload + side[i] * (k_r * (w[i] - sx) + c_r * (w[4 + i] - sv))
+            roller = preload + side[i] * (k_r * (W[k, i] - sx) + c_r * (W[k, 4 + i] - sv))
             per_shoe[_SX, k, i] = sx
             per_shoe[_SV, k, i] = sv
             per_shoe[_DEFL, k, i] = defl
             per_shoe[_RATE, k, i] = rate
             per_shoe[_CONT_V, k, i] = cont_v
-            per_shoe[_ROLLER, k, i] = roller
-            per_shoe[_TYRE, k, i] = roller
+            per_shoe[_ROLLER, k, i] = roller  # (the tyre force is the same on this model: the caller copies it)
             obs[OBS_V + i] = cont_v
             obs[OBS_VR + i] = cont_v - sv
             obs[OBS_DEFLECTION + i] = defl
@@ -142,7 +146,8 @@ def run_ticks(k0, k1, A, B, MT, S, G, W, E, r_acc, side, chain_iw, chain_w, z, p
         if k == last:
             break
         # x_(k+1) = [Phi Gu] [x_k; u_k] + e_k, accumulated column by column.
-        x_new[:] = E[k]
+        for i in range(n_x):
+            x_new[i] = E[k, i]
         for j in range(n_z):
             zj = z[j]
             for i in range(n_x):

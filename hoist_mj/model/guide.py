@@ -95,6 +95,20 @@ def shoe_excitation(t: np.ndarray, hoist: HoistParams, scenario: Scenario) -> tu
     return x_r, xd_r
 
 
+def excitation_key(hoist: HoistParams, scenario: Scenario) -> tuple:
+    """Everything :func:`shoe_excitation` reads, as a hashable key: two configs with equal keys see the same
+    excitation.  The shoes' heights (``l_h1``, ``l_h2``), the roller radius and the whole scenario (every
+    fault, the hoisting cycle, the duration and period); the rest of the hoist does not enter."""
+    return hoist.l_h1, hoist.l_h2, hoist.roller_radius, scenario
+
+
+def sampled_excitation(hoist: HoistParams, scenario: Scenario) -> np.ndarray:
+    """The excitation of every tick and one more, ``[x_r (4), xdot_r (4)]`` per row, shape ``(n_ticks + 2, 8)``
+    (m, m/s): what a plant stepping the run reads, ``w_k`` and ``w_(k+1)``."""
+    t_all = np.arange(scenario.n_ticks + 2) * scenario.control_period
+    return np.hstack(shoe_excitation(t_all, hoist, scenario))
+
+
 def fault_times(hoist: HoistParams, scenario: Scenario) -> np.ndarray:
     """Per fault, (t_enter, t_leave) (s): the first roller centre of its guide entering the fault's
     envelope and the last one leaving it (``inf`` if the cycle never gets there).  Shape ``(n_faults, 2)``."""

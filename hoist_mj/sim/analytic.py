@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from hoist_mj.model.guide import shoe_excitation, shoe_side_signs
+from hoist_mj.errors import ParameterError
+from hoist_mj.model.guide import sampled_excitation, shoe_excitation, shoe_side_signs
 from hoist_mj.model.params import Config
 from hoist_mj.model.statespace import N_Q, N_X, container_point_matrix, deflection_matrix, discretize, state_space
 from hoist_mj.sim.events import Events, detect_events
@@ -13,9 +14,16 @@ from hoist_mj.sim.signals import SimResult
 
 
 class AnalyticPlant:
-    """The linear model as a plant the control loop can step (see ``plant.Plant``)."""
+    """The linear model as a plant the control loop can step (see ``plant.Plant``).
 
-    def __init__(self, config: Config):
+    ``excitation``: the run's sampled guide excitation
+    (:func:`hoist_mj.model.guide.sampled_excitation` of this config), when the
+    caller already has it for another config with the same
+    :func:`~hoist_mj.model.guide.excitation_key` (the batch runs); by default
+    it is sampled here.
+    """
+
+    def __init__(self, config: Config, excitation: np.ndarray | None = None):
         self.config = config
         hoist, _, scenario = config
         self.A, self.B, self.R = state_space(hoist)
@@ -25,9 +33,12 @@ class AnalyticPlant:
         self.G = container_point_matrix(hoist)
         self.side_sign = shoe_side_signs()
         # The excitation is known in advance: sample it once for the whole run.
-        t_all = np.arange(scenario.n_ticks + 2) * self.dt
-        x_r, xd_r = shoe_excitation(t_all, hoist, scenario)
-        self._W_all = np.hstack([x_r, xd_r])
+        if excitation is None:
+            excitation = sampled_excitation(hoist, scenario)
+        elif np.shape(excitation) != (scenario.n_ticks + 2, 8):
+            raise ParameterError(f"AnalyticPlant: excitation of shape {np.shape(excitation)}: allowed "
+                                 f"({scenario.n_ticks + 2}, 8), the sampled excitation of this config")
+        self._W_all = np.array(excitation, dtype=float)  # a copy: the caller's array may be shared
         self._compiled_inputs = None  # the compiled loop's arrays, built on its first run
         self.reset()
 
@@ -153,8 +164,9 @@ class _CompiledAnalytic:
         n_x = len(plant.x)
         z = np.zeros(p["MT"].shape[0])
         z[:n_x], z[n_x:n_x + 4] = plant.x, plant.u
-        scalars = np.zeros((len(al.SCALARS), n))
-        per_shoe = np.zeros((len(al.PER_SHOE), n, 4))
+        # Every entry is written (a failed run raises), so no zero-filling of ~2 MB per run.
+        scalars = np.empty((len(al.SCALARS), n))
+        per_shoe = np.empty((len(al.PER_SHOE), n, 4))
         stop = np.zeros(2, dtype=np.int64)
         step = _CHUNK_TICKS if progress is None else _PROGRESS_EVERY
         for k0 in range(0, n, step):
@@ -177,7 +189,9 @@ class _CompiledAnalytic:
         plant._w = plant._excitation(n - 1)
         out = dict(zip(al.SCALARS, scalars))
         out.update(zip(al.PER_SHOE, per_shoe))
+        out["tyre_force"] = out["roller_force"].copy()  # the massless roller: the tyre's force is the guide's
         out["drive_force"] = np.zeros(n)
+        out["guide_x"] = p["W"][:, :4].copy()  # the excitation already sampled at every tick
         return out
 
 

@@ -82,5 +82,6 @@ def run_compiled(form, chain, config: Config, controller, actuation, *, label: s
 
     rec = form.run(chain, label=label, progress=progress, refused=refused)
     rec["t"] = np.arange(config.scenario.n_ticks + 1) * config.scenario.control_period
-    rec["guide_x"] = shoe_excitation(rec["t"], config.hoist, config.scenario)[0]
+    if "guide_x" not in rec:  # a plant that sampled the excitation already gives it
+        rec["guide_x"] = shoe_excitation(rec["t"], config.hoist, config.scenario)[0]
     return rec

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -176,12 +177,28 @@ def lateral_energy(sig: dict, config: Config) -> np.ndarray:
     energy converges with it as the step is refined.
     """
     h = config.hoist
-    sign = shoe_side_signs()
-    compression = np.maximum(sign * (sig["guide_x"] - sig["shoe_x"]), -h.preload / h.k_r)
+    floor = -h.preload / h.k_r
+    guide_x, shoe_x = sig["guide_x"], sig["shoe_x"]
+    compression = [np.maximum(s * (guide_x[:, j] - shoe_x[:, j]), floor) for j, s in enumerate(shoe_side_signs())]
     return (0.5 * h.m * sig["v_c"] ** 2 + 0.5 * h.J * sig["omega"] ** 2
-            + 0.5 * h.m_r * np.sum(sig["shoe_v"] ** 2, axis=1)
-            + 0.5 * h.k_s * np.sum(sig["deflection"] ** 2, axis=1)
-            + 0.5 * h.k_r * np.sum(compression ** 2, axis=1))
+            + 0.5 * h.m_r * _sum_of_squares(_columns(sig["shoe_v"]))
+            + 0.5 * h.k_s * _sum_of_squares(_columns(sig["deflection"]))
+            + 0.5 * h.k_r * _sum_of_squares(compression))
+
+
+# Per-run paths work shoe by shoe on the (n, 4) signals: numpy's reductions along a length-4
+# axis cost ~5x more than four 1-D passes (measured: 190 µs against 36 µs on 8001 ticks).
+def _columns(x: np.ndarray) -> list[np.ndarray]:
+    return [x[:, j] for j in range(x.shape[1])]
+
+
+def _sum_of_squares(cols: list[np.ndarray]) -> np.ndarray:
+    """Per tick, the sum of the squares of the shoes' columns, added shoe by shoe in order (the order
+    numpy's ``sum(axis=1)`` adds four columns in)."""
+    total = cols[0] ** 2
+    for c in cols[1:]:
+        total = total + c ** 2
+    return total
 
 
 def fault_energy_scale(config: Config) -> float:
@@ -194,6 +211,14 @@ def fault_energy_scale(config: Config) -> float:
     (``Fault.encounters``: one for a local fault).  Summed over the faults.
     """
     h, _, sc = config
+    try:  # a pure function of the hoist and the scenario: computed once per distinct pair
+        return _fault_energy_scale(h, sc)
+    except TypeError:  # an unhashable part (a user's own fault kind): computed each time
+        return _fault_energy_scale.__wrapped__(h, sc)
+
+
+@functools.lru_cache(maxsize=256)
+def _fault_energy_scale(h, sc) -> float:
     v = HoistCycle(sc).max_speed
     total = 0.0
     for prof in guide_profiles(h, sc).values():
@@ -218,8 +243,9 @@ def detect_events(sig: dict, config: Config) -> Events:
     hoist = config.hoist
     t = np.asarray(sig["t"])
     losses, brief = split_losses(contact_losses(t, sig["roller_force"]))
-    stop = np.abs(sig["deflection"]) >= hoist.shoe_travel * (1 - 1e-6)
-    hit = stop.any(axis=0)
+    travel = hoist.shoe_travel * (1 - 1e-6)
+    deflection = np.abs(sig["deflection"])
+    hit = np.array([(deflection[:, j] >= travel).any() for j in range(deflection.shape[1])])
     energy = lateral_energy(sig, config)
     e_ref = fault_energy_scale(config)
     line = RUNAWAY_ENERGY_FACTOR * e_ref
@@ -233,7 +259,7 @@ def detect_events(sig: dict, config: Config) -> Events:
         min_roller_force_n=float(sig["roller_force"].min()),
         min_tyre_force_n=float(sig["tyre_force"].min()),
         max_lateral_energy_j=e_max, fault_energy_scale_j=e_ref,
-        end_stop_times_s=tuple(float(t[np.argmax(stop[:, j])]) for j in np.flatnonzero(hit)),
+        end_stop_times_s=tuple(float(t[np.argmax(deflection[:, j] >= travel)]) for j in np.flatnonzero(hit)),
         energy_runaway_time_s=float(t[above[0]]) if above.size else None,
         max_lateral_energy_time_s=float(t[k_max]) if k_max is not None else None,
     )
