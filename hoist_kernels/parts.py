@@ -64,7 +64,10 @@ call_kernel = indirect_caller(KERNEL_SIGNATURE)
 
 
 def _float_array(owner: str, name: str, value) -> np.ndarray:
-    arr = np.ascontiguousarray(value, dtype=np.float64)
+    try:
+        arr = np.ascontiguousarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{owner}.{name} = {value!r} is invalid: allowed a 1-D array of numbers") from None
     if arr.ndim != 1:
         raise ValueError(f"{owner}.{name} has shape {arr.shape}: allowed a 1-D array")
     return arr

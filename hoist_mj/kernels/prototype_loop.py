@@ -51,7 +51,7 @@ from numba import carray, types
 
 from hoist_kernels import chain
 from hoist_kernels.cache import kernel_jit
-from hoist_kernels.indirect import call_c_md, call_c_mdii, float64_pointer, int32_pointer
+from hoist_kernels.indirect import call_c_md, call_c_mdii, float64_pointer, int32_pointer, int64_pointer
 from hoist_kernels.parts import OBS_ACC, OBS_DEFLECTION, OBS_DEFLECTION_RATE, OBS_T, OBS_V, OBS_VR
 
 # iw
@@ -147,6 +147,9 @@ def run_ticks(k0, k1, iw, w, chain_iw, chain_w, stop):
     reads_acc = iw[I_READS_ACC] != 0
     vel_stage = iw[I_VEL_STAGE]
     rest = iw[I_REST]
+    # The chain's buffers as views without a reference count (no atomic operation per tick).
+    chain_iw = carray(int64_pointer(chain_iw.ctypes.data), chain_iw.size)
+    chain_w = carray(float64_pointer(chain_w.ctypes.data), chain_w.size)
     obs = chain_w[chain.W_TRUE:chain.W_TRUE + chain.OBS_SIZE]
     command = chain_w[chain.W_COMMAND:chain.W_COMMAND + 4]
     force = chain_w[chain.W_FORCE:chain.W_FORCE + 4]
