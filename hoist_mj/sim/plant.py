@@ -90,7 +90,12 @@ SIGNAL_UNITS = {
 
 
 class Plant(Protocol):
-    """The stepping interface shared by the analytic model and the prototype."""
+    """The stepping interface shared by the analytic model and the prototype.
+
+    A plant may also offer ``compiled()``: its closed loop for the compiled
+    engine (``hoist_mj.sim.compiled``), or ``None``; a plant without it runs on
+    the Python engine (``docs/compiled.md``).
+    """
 
     config: Config
 
