@@ -31,7 +31,6 @@ from hoist_mj.sim.actuation import IdealForce, MRDampers
 kernels = pytest.importorskip("controllers.kernels")
 
 SHORT = {"scenario.duration": 1.5}  # through the fault (at ~0.6 s) and its aftermath
-REL = 1e-9
 
 
 @pytest.fixture(scope="module")
