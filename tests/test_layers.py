@@ -112,8 +112,6 @@ def test_no_module_cycles(graph):
     assert cycles(graph) == []
 
 
-@pytest.mark.xfail(strict=True, reason="hoist_mj.kernels <-> controllers.kernels: removed on the compiled "
-                   "engine's branch (one bottom-layer kernel package); strict, so the marker goes when it passes")
 def test_no_package_cycles(graph):
     def pkg(m):
         return ".".join(m.split(".")[:2])

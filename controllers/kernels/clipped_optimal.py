@@ -14,8 +14,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers.kernels import OBS_DEFLECTION, OBS_DEFLECTION_RATE, OBS_V, OBS_VR, law_kernel
+from hoist_kernels.parts import OBS_DEFLECTION, OBS_DEFLECTION_RATE, OBS_V, OBS_VR, law_kernel
 from hoist_mj.kernels import mr_damper as damper_kernels
+from hoist_mj.model import mr_damper as mr_damper_model
 
 _GAIN, _COEFFS = 2, 50
 
@@ -25,7 +26,7 @@ def params(i_on: float, i_off: float, neg_gain: np.ndarray) -> np.ndarray:
     neg_gain = np.asarray(neg_gain, dtype=np.float64)
     if neg_gain.shape != (4, 12):
         raise ValueError(f"clipped-optimal kernel: gain of shape {neg_gain.shape}: allowed (4, 12)")
-    return np.concatenate([[i_on, i_off], neg_gain.ravel(), damper_kernels.coefficients()])
+    return np.concatenate([[i_on, i_off], neg_gain.ravel(), mr_damper_model.compiled_coefficients()])
 
 
 @law_kernel

@@ -17,7 +17,7 @@ The equations of ``controllers.pid`` at control period ``T`` (s), error
 Parameters (:func:`params`)::
 
     [kp, ki, kd, T, integral_limit, filtered (0/1), N (1/s), pole, backward (0/1),
-     side signs (4), damper coefficients (hoist_mj.kernels.mr_damper.coefficients())]
+     side signs (4), damper coefficients (hoist_mj.model.mr_damper.compiled_coefficients())]
 
 State: ``[z, f, e_(k-1), have e_(k-1) (0/1)]``, zeros at reset.
 """
@@ -26,8 +26,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers.kernels import OBS_ACC, OBS_DEFLECTION, OBS_DEFLECTION_RATE, law_kernel
+from hoist_kernels.parts import OBS_ACC, OBS_DEFLECTION, OBS_DEFLECTION_RATE, law_kernel
 from hoist_mj.kernels import mr_damper as damper_kernels
+from hoist_mj.model import mr_damper as mr_damper_model
 
 KP, KI, KD, PERIOD, LIMIT, FILTERED, N_FILTER, POLE, BACKWARD = range(9)
 SIDE = 9
@@ -48,7 +49,7 @@ def params(kp: float, ki: float, kd: float, control_period: float, integral_limi
     side = np.asarray(side_sign, dtype=np.float64)
     if side.shape != (4,):
         raise ValueError(f"pid kernel: side_sign has shape {side.shape}: allowed (4,)")
-    return np.concatenate([np.array(head, dtype=np.float64), side, damper_kernels.coefficients()])
+    return np.concatenate([np.array(head, dtype=np.float64), side, mr_damper_model.compiled_coefficients()])
 
 
 @law_kernel
