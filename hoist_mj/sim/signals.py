@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from hoist_mj.errors import InputFileError, ParameterError
-from hoist_mj.io_safe import atomic_path, write_json
+from hoist_mj.io_safe import atomic_path, dumps, write_json
 
 
 @dataclass
@@ -54,7 +54,7 @@ class SimResult:
         path = Path(path)
         base = path.with_suffix("") if path.suffix in (".npz", ".json") else path
         arrays = {f"signal:{k}": v for k, v in self.signals.items()}
-        arrays["units"] = np.array(json.dumps(self.units))
+        arrays["units"] = np.array(dumps(self.units))
         with atomic_path(base.with_suffix(".npz")) as tmp:
             np.savez_compressed(tmp, **arrays)
         write_json(base.with_suffix(".json"), self.meta)
@@ -65,8 +65,10 @@ class SimResult:
         path = Path(path)
         base = path.with_suffix("") if path.suffix in (".npz", ".json") else path
         npz = base.with_suffix(".npz")
+        if npz.is_dir():
+            raise InputFileError(f"result file {npz}: is a folder; allowed a .npz file written by SimResult.save")
         if not npz.is_file():
-            raise InputFileError(f"result file not found: {npz}")
+            raise InputFileError(f"result file {npz}: no such file")
         with np.load(npz) as data:
             signals = {k.split(":", 1)[1]: data[k] for k in data.files if k.startswith("signal:")}
             units = json.loads(str(data["units"]))
@@ -90,18 +92,3 @@ class SimResult:
         with atomic_path(path) as tmp:  # never a truncated CSV under the final name
             np.savetxt(tmp, np.column_stack(cols), delimiter=",", header=",".join(header), comments="", fmt="%.10g")
         return path
-
-
-def json_default(obj: Any) -> Any:
-    """``json.dumps(..., default=json_default)``: numpy arrays and scalars, paths.
-
-    This keeps NaN as the bare token ``NaN``; for strict JSON use
-    :func:`hoist_mj.io_safe.dumps`.
-    """
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, Path):
-        return str(obj)
-    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
