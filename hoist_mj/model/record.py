@@ -271,7 +271,7 @@ def read_record(path: str | Path, hoist=None, scenario=None, motion_given: bool 
     for c, v in cols.items():
         bad = np.flatnonzero(~np.isfinite(v))
         if bad.size:
-            raise ParameterError(f"{where}: row {bad[0] + 2}, column {c!r} is {v[bad[0]]!r}: allowed a finite "
+            raise ParameterError(f"{where}: row {bad[0] + 2}, column {c!r} is {float(v[bad[0]])}: allowed a finite "
                                  f"number in {UNITS[c]}")
     rec = Record(time=cols[TIME], acc_top=cols[ACC_TOP], acc_bottom=cols[ACC_BOTTOM],
                  position=cols.get(POSITION),
@@ -283,7 +283,9 @@ def read_record(path: str | Path, hoist=None, scenario=None, motion_given: bool 
 
 
 def check_record(rec: Record, hoist=None, scenario=None, motion_given: bool = False) -> list[str]:
-    """Refuse a record the diagnosis cannot use (``ParameterError``, one line); return its warnings."""
+    """Refuse a record the diagnosis cannot use (``ParameterError``, one line); return its warnings.
+
+    Rows in messages are the file's lines (the header is row 1, the first sample row 2)."""
     where = rec.source
     if rec.n < 3:
         raise ParameterError(f"{where}: {rec.n} sample(s): allowed a trip of many samples at >= "
@@ -292,8 +294,8 @@ def check_record(rec: Record, hoist=None, scenario=None, motion_given: bool = Fa
     bad = np.flatnonzero(dt <= 0)
     if bad.size:
         k = bad[0]
-        raise ParameterError(f"{where}: {TIME} is not increasing at row {k + 3} ({rec.time[k + 1]!r} s after "
-                             f"{rec.time[k]!r} s): allowed strictly increasing times")
+        raise ParameterError(f"{where}: {TIME} is not increasing at row {k + 3} ({float(rec.time[k + 1]):.9g} s after "
+                             f"{float(rec.time[k]):.9g} s): allowed strictly increasing times")
     period = float(np.median(dt))
     rate = 1.0 / period
     if rate < MIN_RATE_HZ * (1 - 1e-9):
@@ -320,20 +322,20 @@ def check_record(rec: Record, hoist=None, scenario=None, motion_given: bool = Fa
         out = np.flatnonzero((c < 0.0) | (c > 1.0))
         if out.size:
             k, j = divmod(int(out[0]), 4)
-            raise ParameterError(f"{where}: row {k + 2}, column {CURRENTS[j]!r} = {c[k, j]!r} A: allowed a "
+            raise ParameterError(f"{where}: row {k + 2}, column {CURRENTS[j]!r} = {float(c[k, j]):g} A: allowed a "
                                  f"damper current in [0, 1] A")
     if rec.strokes is not None:
         limit = STROKE_LIMIT if hoist is None else hoist.shoe_travel
         big = np.flatnonzero(np.abs(rec.strokes) >= limit)
         if big.size:
             k, j = divmod(int(big[0]), 4)
-            raise ParameterError(f"{where}: row {k + 2}, column {STROKES[j]!r} = {rec.strokes[k, j]!r} m: beyond "
-                                 f"the shoe's travel ({limit:g} m); allowed buffer deflections in metres")
+            raise ParameterError(f"{where}: row {k + 2}, column {STROKES[j]!r} = {float(rec.strokes[k, j]):g} m: "
+                                 f"beyond the shoe's travel ({limit:g} m); allowed buffer deflections in metres")
     if rec.position is not None:
         back = np.flatnonzero(np.maximum.accumulate(rec.position) - rec.position > POSITION_JITTER)
         if back.size:
             k = back[0]
-            raise ParameterError(f"{where}: {POSITION} goes down at row {k + 2} ({rec.position[k]!r} m after "
+            raise ParameterError(f"{where}: {POSITION} goes down at row {k + 2} ({float(rec.position[k]):.6g} m after "
                                  f"{np.max(rec.position[:k]):.6g} m): allowed a rising trip (the project's hoisting "
                                  f"cycles rise), within {1e3 * POSITION_JITTER:g} mm of encoder jitter")
     if hoist is not None:

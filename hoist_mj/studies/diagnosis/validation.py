@@ -37,6 +37,8 @@ from hoist_mj.studies.diagnosis.shafts import LOCAL_KINDS, Shaft, ShaftSpec, dra
 SIMULATION_SOURCES = (("hoist_mj/model", "*.py"), ("hoist_mj/sim", "*.py"), ("hoist_mj/kernels", "*.py"),
                       ("controllers", "*.py"), ("models", "*.xml"))
 DEFAULT_CACHE = Path("out/diagnosis_cache")
+#: Bumped when what a cached record holds changes (its columns, how they are made from a run).
+RECORD_FORMAT = 1
 
 
 @functools.lru_cache(maxsize=1)
@@ -54,9 +56,12 @@ def simulation_code_version() -> str:
 
 
 def record_key(shaft: Shaft) -> str:
-    blob = json.dumps({"config": config_to_toml(shaft.true), "controller": shaft.controller,
-                       "code": simulation_code_version()}, sort_keys=True)
-    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+    """The record's cache key (:func:`hoist_mj.studies.cache_key.content_key`): the true config, the controller
+    and the simulation code (the shafts read no file)."""
+    from hoist_mj.studies.cache_key import content_key
+
+    return content_key({"config": config_to_toml(shaft.true), "controller": shaft.controller,
+                        "code": simulation_code_version(), "record": RECORD_FORMAT}, ())
 
 
 def shaft_record(shaft: Shaft, cache_dir: Path = DEFAULT_CACHE):
