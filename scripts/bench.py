@@ -37,7 +37,9 @@ wall time; best of ``--repeat`` runs (the least disturbed by other load).
 * ``recording``: the same run plus writing its rerun recording, against the run
   alone (``recording_overhead`` = added fraction, target <= 0.2);
 * ``fuzzy``: ``scripts/bench_fuzzy.py`` (fast evaluator vs scikit-fuzzy);
-* ``sweep``: ``scripts/bench_sweep.py`` (cases per second, serial vs 2 workers).
+* ``sweep``: ``scripts/bench_sweep.py`` (cases per second, serial vs 2 workers);
+* ``diagnose``: ``hoist-mj diagnose`` on a 500 m shaft recorded at 1 kHz (target: <= 10 s on one core),
+  the diagnosis alone and the command's whole work (:func:`bench_diagnose`).
 """
 
 from __future__ import annotations
@@ -268,6 +270,51 @@ def bench_sweep(cfg: Config, repeat: int) -> dict:
     return _script_module("bench_sweep").measure()
 
 
+#: The diagnosis benchmark's shaft: 500 m of guide (validation shaft seed 500 drawn over that length), 1 kHz.
+DIAGNOSE_LENGTH = 500.0
+DIAGNOSE_SEED = 500
+
+
+def bench_diagnose(cfg: Config, repeat: int) -> dict:
+    """``hoist-mj diagnose`` on a 500 m shaft recorded at 1 kHz on the prototype (realistic chain, the plant off
+    by 10 %; the record is made once and cached in out/diagnosis_cache): the diagnosis itself (channels, the
+    plant's scale, the search, the refits, the joints; ``diagnose_wall_s``, target <= 10 s on one core) and the
+    whole command's work (also each fault's peak without control, faults.toml, the re-simulation and its fit;
+    ``diagnose_command_wall_s``), best of ``repeat``; the process uses one core (BLAS held to one thread)."""
+    from pathlib import Path
+
+    from threadpoolctl import threadpool_limits
+
+    from hoist_mj.studies.diagnosis import diagnose
+    from hoist_mj.studies.diagnosis.resimulate import faults_config, fit_report, record_heights, resimulate
+    from hoist_mj.studies.diagnosis.severity import rate
+    from hoist_mj.studies.diagnosis.shafts import ShaftSpec, draw_shaft
+    from hoist_mj.studies.diagnosis.validation import shaft_record
+
+    shaft = draw_shaft(DIAGNOSE_SEED, ShaftSpec(length=DIAGNOSE_LENGTH))
+    cache = Path(__file__).resolve().parents[1] / "out" / "diagnosis_cache"
+    rec, _ = shaft_record(shaft, cache)
+    cfg = shaft.nominal
+    found = {}
+
+    def core() -> None:
+        found["d"] = diagnose(rec, cfg)
+
+    def command() -> None:
+        d = diagnose(rec, cfg)
+        heights = record_heights(rec, cfg)
+        faults = rate(d.faults, cfg, heights, np.gradient(heights, rec.dt))
+        fcfg, _, _ = faults_config(rec, cfg, faults, k_r=cfg.hoist.k_r / d.scale["r"])
+        fit_report(rec, resimulate(rec, fcfg)[1])
+
+    with threadpool_limits(limits=1):
+        wall = _best(core, repeat)
+        wall_cmd = _best(command, max(1, repeat // 2))
+    return {"diagnose_shaft_m": DIAGNOSE_LENGTH, "diagnose_samples": rec.n, "diagnose_true_faults": len(shaft.faults),
+            "diagnose_found_faults": len(found["d"].faults), "diagnose_wall_s": wall,
+            "diagnose_command_wall_s": wall_cmd}
+
+
 BENCHMARKS: dict[str, Callable[[Config, int], dict]] = {
     "bare_physics": bench_bare_physics,
     "prototype": bench_prototype,
@@ -277,6 +324,7 @@ BENCHMARKS: dict[str, Callable[[Config, int], dict]] = {
     "recording": bench_recording,
     "fuzzy": bench_fuzzy,
     "sweep": bench_sweep,
+    "diagnose": bench_diagnose,
 }
 
 

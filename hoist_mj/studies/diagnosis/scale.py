@@ -23,12 +23,15 @@ same at both levels.
 from __future__ import annotations
 
 import numpy as np
+import scipy.ndimage
 
 from hoist_mj.studies.diagnosis.channels import LEVELS, Channels
 from hoist_mj.studies.diagnosis.detect import GRID, level_profile
 
 #: Spacing (m) of the hat functions that carry the two levels' drift difference.
 DRIFT_KNOTS = 10.0
+#: Smoothing (m along the shaft, Gaussian sigma) of both sides of the relation before the fit.
+SMOOTH_M = 0.1
 #: Shortest stretch (m) seen by both levels for the scale to be read (else it stays 1).
 MIN_COMMON = 20.0
 #: The scale is read only within these bounds (a plant off by more is a wrong config, not a mismatch).
@@ -51,6 +54,11 @@ def estimate_scale(ch: Channels) -> dict:
     dA, dB = A["bottom"] - A["top"], B["bottom"] - B["top"]
     ok = np.isfinite(dA) & np.isfinite(dB)
     g, dA, dB = grid[ok], dA[ok], dB[ok]
+    # The relation holds through any filter applied to both sides alike: a light smoothing along the shaft takes
+    # out the noise in B (the damper's force from smoothed strokes above all), which would otherwise bias the
+    # fitted r towards zero (errors in the regressor: 0.5-4 % here).
+    dA = scipy.ndimage.gaussian_filter1d(dA, SMOOTH_M / GRID, mode="nearest")
+    dB = scipy.ndimage.gaussian_filter1d(dB, SMOOTH_M / GRID, mode="nearest")
     knots = np.arange(g[0], g[-1] + DRIFT_KNOTS, DRIFT_KNOTS)
     hats = np.maximum(0.0, 1.0 - np.abs((g[:, None] - knots[None, :]) / DRIFT_KNOTS))
     D = np.column_stack([dB, hats])

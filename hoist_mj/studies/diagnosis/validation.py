@@ -157,3 +157,95 @@ def _spec_dict(spec: ShaftSpec) -> dict:
     import dataclasses
 
     return {f.name: getattr(spec, f.name) for f in dataclasses.fields(spec)}
+
+
+# --------------------------------------------------------------------------- identify
+#: The identify trips: 60 s of trapezoid cycle over three known faults (any shape kind, 5-15 mm), background
+#: irregularity of 0-1 mm RMS the faults file does not list, the realistic chain, m and k_r off by +-10 %.
+IDENTIFY_DURATION = 60.0
+
+
+def draw_identify_trip(seed: int, spec: ShaftSpec | None = None) -> Shaft:
+    """One identify trip (see ``IDENTIFY_DURATION``): a :class:`Shaft` whose ``faults`` are the known ones."""
+    import dataclasses
+    import math
+
+    from hoist_mj.model.config_io import config_from_dict, config_to_dict
+
+    spec = spec or ShaftSpec()
+    rng = np.random.Generator(np.random.PCG64(10_000 + seed))
+    speed = float(rng.uniform(6.0, 10.0))
+    acc = float(rng.uniform(*spec.acceleration))
+    # Travel for a 60 s cycle with a second of rest at the end.
+    T = IDENTIFY_DURATION - 1.0
+    travel = speed * (T - speed / acc)
+    top = travel - 3.31 - 4.0
+    kinds = [("step", "bump", "bend", "ramp")[int(rng.integers(4))] for _ in range(3)]
+    places = np.sort(rng.uniform(15.0, top - 8.0, 3))
+    faults = []
+    for k, z in zip(kinds, places):
+        size = float(rng.uniform(0.005, 0.015)) * (1 if rng.random() < 0.5 else -1)
+        side = "A" if rng.random() < 0.5 else "B"
+        table = {"kind": k, "side": side, "position": round(float(z), 3)}
+        if k == "step":
+            table["height"] = abs(size) if size > 0 else -min(abs(size), spec.step_away_max)
+        elif k == "bump":
+            table.update(height=size if size > 0 else -min(abs(size), spec.step_away_max), length=0.5)
+        elif k == "bend":
+            table.update(amplitude=size, length=3.0)
+        else:
+            table.update(height=size, length=1.0)
+        faults.append(table)
+    rms = [float(rng.uniform(*spec.irregularity_rms)) for _ in range(2)]
+    background = [{"kind": "random", "side": s, "rms": r, "seed": int(rng.integers(0, 2**31 - 1)), "start": 10.0,
+                   "end": top} for s, r in zip("AB", rms) if r > 0]
+    controller = spec.controllers[int(rng.integers(len(spec.controllers)))]
+    from hoist_mj.model.damper_dynamics import DamperDynamicsParams
+    from hoist_mj.model.sensors import SensorParams
+
+    lag, sens = DamperDynamicsParams.realistic(), SensorParams.realistic(seed=int(rng.integers(0, 2**31 - 1)))
+    base = {"scenario": {"profile": "trapezoid", "speed": speed, "acceleration": acc, "deceleration": acc,
+                         "travel": round(travel, 1), "duration": IDENTIFY_DURATION},
+            "damper": {"time_constant_up": lag.time_constant_up, "time_constant_down": lag.time_constant_down},
+            "sensors": {f.name: getattr(sens, f.name) for f in dataclasses.fields(sens)}, "faults": []}
+    nominal = config_from_dict(base)
+    mass_factor = 1.0 + (spec.mismatch if rng.random() < 0.5 else -spec.mismatch)
+    k_r_factor = 1.0 + (spec.mismatch if rng.random() < 0.5 else -spec.mismatch)
+    true_d = config_to_dict(nominal)
+    true_d["hoist"]["m"] *= mass_factor
+    true_d["hoist"]["k_r"] *= k_r_factor
+    true_d["faults"] = faults + background
+    true = config_from_dict(true_d)
+    known = tuple(f for f in true.faults if f.kind != "random")
+    assert math.isfinite(travel)
+    return Shaft(seed=seed, true=true, nominal=nominal, controller=controller, faults=known,
+                 mass_factor=mass_factor, k_r_factor=k_r_factor, irregularity_rms=tuple(rms))
+
+
+def run_identify_validation(n_trips: int, first_seed: int = 0, cache_dir: Path = DEFAULT_CACHE,
+                            progress: Callable[[str], None] | None = None) -> dict:
+    """``identify`` (m, k_r) on ``n_trips`` prototype trips (:func:`draw_identify_trip`): errors per trip."""
+    from hoist_mj.studies.diagnosis.identify import identify
+
+    rows = []
+    for seed in range(first_seed, first_seed + n_trips):
+        trip = draw_identify_trip(seed)
+        rec, meta = shaft_record(trip, cache_dir)
+        t0 = time.perf_counter()
+        out = identify(rec, trip.nominal, trip.faults, ("m", "k_r"))
+        row = {"seed": seed, "controller": trip.controller, "mass_factor": trip.mass_factor,
+               "k_r_factor": trip.k_r_factor, "irregularity_rms_m": list(trip.irregularity_rms),
+               "wall_time_s": time.perf_counter() - t0, "contact_lost": bool(meta["events"]["contact_lost"])}
+        for p in ("m", "k_r"):
+            true = getattr(trip.true.hoist, p)
+            v = out["params"][p]
+            row[p] = {"value": v["value"], "true": true, "error": v["value"] / true - 1.0, "sigma": v["sigma"],
+                      "method": v["method"]}
+        rows.append(row)
+        if progress:
+            m, k = 100 * row["m"]["error"], 100 * row["k_r"]["error"]
+            progress(f"identify trip {seed}: m {m:+.2f} %, k_r {k:+.2f} %")
+    errs = {p: np.array([abs(r[p]["error"]) for r in rows]) for p in ("m", "k_r")}
+    return {"trips": rows, "n": n_trips,
+            "summary": {p: {"median_abs_error": float(np.median(e)), "max_abs_error": float(np.max(e)),
+                            "within_3pct": float(np.mean(e <= 0.03))} for p, e in errs.items()}}
