@@ -20,8 +20,8 @@ sum's robust spread (the accelerometer noise); projected on each crossing's
 pattern; the two crossings' projections (the best within ``PAIR_TOLERANCE``
 of the height) added.  A joint is reported where the sum exceeds
 ``THRESHOLD``, the upper crossing ``TOP_MIN`` (its shoes sit further from the
-centre of mass: the stronger knock) and the lower one is not the larger by far,
-and no fault already found explains
+centre of mass: the stronger knock), the lower one ``LEVEL_MIN`` without being the
+larger by far, and no fault already found explains
 a knock there: within ``EXCLUDE`` of where that fault knocks (a step's edge, a
 ramp's or a bend's kinks, a short bump's crest: :func:`knock_zones`), or with the
 other shoe level in such a zone at the moment of a crossing (a knock at the
@@ -55,7 +55,7 @@ SPREAD_FLOOR = 0.25 * 0.022 * 3 ** 0.5
 SPIKE_SAMPLES = 3
 #: Sum of the two crossings' projections (robust sigmas) a joint must reach, and each crossing's least.
 THRESHOLD = 8.0
-LEVEL_MIN = 1.5
+LEVEL_MIN = 2.3
 #: The upper crossing (the stronger knock: its shoe sits further from the centre of mass) must reach this, and
 #: the lower one may not exceed ``RATIO_MAX`` times it plus ``RATIO_SLACK`` (a knock read mostly at the lower
 #: crossing is another shoe's, not a joint's).

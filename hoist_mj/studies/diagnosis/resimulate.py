@@ -114,6 +114,11 @@ def faults_config(record: Record, config: Config, faults: list, k_r: float | Non
     base["scenario"], err = scenario_table(record, config, extra_s)
     base["sensors"] = config_to_dict(config)["sensors"]
     kept, refused = [], []
+    try:  # the usual case, checked once: every fault fits
+        config_from_dict(dict(base, faults=[g.fault().as_table() for g in faults]))
+        faults, kept = [], sorted(faults, key=lambda f: f.position)
+    except ParameterError:
+        pass
     for f in sorted(faults, key=lambda f: -f.confidence):
         trial = dict(base, faults=[g.fault().as_table() for g in kept + [f]])
         try:

@@ -21,6 +21,7 @@ Open joints (``gap``) are found from the accelerations (:mod:`hoist_mj.studies.d
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -91,8 +92,9 @@ def path(t: Template, z: np.ndarray, R: float) -> np.ndarray:
     return np.interp(z, zg, envelope_on_grid(fg, ENVELOPE_GRID, R), left=0.0, right=0.0)
 
 
-#: Spacing (m) of the contact points the smooth envelope is traced from.
-TRACE_GRID = 0.002
+#: Spacing (m) of the contact points the smooth envelope is traced from (the chord between two traced points
+#: departs from the path by ~TRACE_GRID^2 / (8 rho): under 2 um for a face bending at rho >= 2 m).
+TRACE_GRID = 0.005
 
 
 def _face(kind: str, s: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
@@ -104,22 +106,29 @@ def _face(kind: str, s: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
     return h * np.sin(np.pi * s) ** 2, h * np.pi * np.sin(2.0 * np.pi * s)
 
 
+@functools.lru_cache(maxsize=4096)
+def _trace(kind: str, L: float, h: float, R: float) -> tuple[np.ndarray, np.ndarray]:
+    """The roller centre's path traced over a smooth face: heights relative to the start (m) and path (m)."""
+    n = max(int(math.ceil(L / TRACE_GRID)), 8) + 1
+    s = np.linspace(0.0, 1.0, n)
+    f, df = _face(kind, s, h)
+    a = np.arctan(df / L)
+    return L * s - R * np.sin(a), f - R * (1.0 - np.cos(a))
+
+
 def smooth_envelope(kind: str, p: float, L: float, h: float, z: np.ndarray, R: float) -> np.ndarray:
     """Roller-centre path (m) over a bump, bend or ramp from ``p`` over ``L`` (m) of size ``h`` (m), at ``z``.
 
-    The face is traced at contact points ``zc`` (every ``TRACE_GRID``): a roller touching there has its
+    The face is traced at contact points ``zc`` (every ``TRACE_GRID``, cached per shape: a fit that moves a
+    template shifts the same trace): a roller touching there has its
     centre ``R`` along the normal, at ``z = zc - R sin(a)``, path ``f(zc) - R (1 - cos(a))``, ``tan(a) = f'``
     (exact wherever the face bends more gently than the roller: its curvature radius above ``R``).  Each
     kink (a bend's and a ramp's two ends) adds the circle over its corner; the path is the highest of
     these at every height, as the envelope's definition says (``hoist_mj.model.faults.base``)."""
     z = np.asarray(z, dtype=float)
     final = h if kind == "ramp" else 0.0
-    n = max(int(math.ceil(L / TRACE_GRID)), 8) + 1
-    s = np.linspace(0.0, 1.0, n)
-    f, df = _face(kind, s, h)
-    a = np.arctan(df / L)
-    zs = p + L * s - R * np.sin(a)
-    ys = f - R * (1.0 - np.cos(a))
+    rel, ys = _trace(kind, float(L), float(h), float(R))
+    zs = p + rel
     # The flat lines either side (their contact points straight under the centre), the traced middle ...
     out = np.full(z.shape, -np.inf)
     out[z <= p] = 0.0
