@@ -93,17 +93,23 @@ def tables(v: dict, ident: dict | None) -> str:
         for key in extra:
             if all(key != k for k, _, _ in TARGETS[mode]):
                 out.append(f"| {key.replace('_', ' ')} | {_fmt(big[key], key)} | {_fmt(every[key], key)} | | |")
+        shapes = m["shapes_at_least_5mm"]
+        out.append("| *the same, steps, bumps, ramps and bends alone (no joints):* | | | | |")
+        for key, op, target in TARGETS[mode]:
+            val = shapes[key]
+            out.append(f"| {key.replace('_', ' ')} | {_fmt(val, key)} | | | {_met(val, op, target)} |")
         out.append(f"| diagnosis wall time per shaft (mean / max) | {m['diagnose_wall_time_s']['mean']:.1f} s / "
                    f"{m['diagnose_wall_time_s']['max']:.1f} s | | | |")
         out += ["", f"Per kind ({label.lower()}); recall per size band as found / true:", "",
-                "| kind | true | recall | precision | kind acc. | position median | size error median | "
+                "| kind | true | recall | precision | kind acc. | position median / 95th | size error median | "
                 "size bands | detection limit (90 % recall) |", "|---|---|---|---|---|---|---|---|---|"]
         for k in KINDS:
             r = every["per_kind"][k]
             bands = "; ".join(f"{b}: {x['found']}/{x['true']}" for b, x in r["recall_by_band"].items())
             lim = r["detection_limit_m"]
             out.append(f"| {k} | {r['true']} | {_fmt(r['recall'])} | {_fmt(r['precision'])} | "
-                       f"{_fmt(r['kind_accuracy'])} | {_fmt(r['position_error_median_m'], 'x_m')} | "
+                       f"{_fmt(r['kind_accuracy'])} | {_fmt(r['position_error_median_m'], 'x_m')} / "
+                       f"{_fmt(r['position_error_p95_m'], 'x_m')} | "
                        f"{_fmt(r['size_error_median'], 'size_error_median')} | {bands} | "
                        f"{'none reached' if lim is None else f'{1e3 * lim:g} mm'} |")
         conf = every["confusion"]

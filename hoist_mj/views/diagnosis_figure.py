@@ -57,7 +57,7 @@ def diagnosis_figure(path: str | Path, heights: np.ndarray, upper_offset: float,
         if band != "unknown":
             ax_f.plot([], [], marker="v", ls="", color=colour, label=f"{band} without control")
     ax_f.set_yticks([0.0, 0.5, 1.0], ["guide B", "A or B", "guide A"])
-    ax_f.set_ylim(-0.4, 1.8)
+    ax_f.set_ylim(-0.4, 2.6)  # room above the lanes for the labels and the legend
     ax_f.legend(fontsize=7, loc="upper right", ncol=3)
     ax_f.set_xlabel("height up the shaft (m): of the upper rollers for the accelerations, of the guide for the "
                     "profiles and faults")

@@ -123,7 +123,7 @@ def summarise(results: list[dict], strokes: bool, kinds: tuple[str, ...]) -> dic
         row = {"true": len(mk) + len(mi), "recall": len(mk) / (len(mk) + len(mi)) if mk or mi else float("nan"),
                "precision": len(fk) / (len(fk) + len(fa)) if fk or fa else float("nan"), "false": len(fa)}
         row.update(_errors(mk, strokes))
-        bands = {}
+        bands: dict = {}
         for t in [x.true for x in mk] + mi:
             bands.setdefault(band_of(k, main_size(t)), [0, 0])[1] += 1
         for x in mk:

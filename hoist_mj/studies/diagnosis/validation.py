@@ -128,9 +128,16 @@ def run_validation(n_shafts: int, first_seed: int = 0, spec: ShaftSpec | None = 
             "all": summarise(rows, mode == "strokes", LOCAL_KINDS),
             "no_contact_loss": summarise([r for r in rows if not r["contact_lost"]], mode == "strokes", LOCAL_KINDS),
             "at_least_5mm": summarise(_at_least(rows, 0.005), mode == "strokes", LOCAL_KINDS),
+            "shapes_at_least_5mm": summarise(_at_least(_without_gaps(rows), 0.005), mode == "strokes", LOCAL_KINDS),
             "diagnose_wall_time_s": {"mean": float(np.mean(timing[mode])), "max": float(np.max(timing[mode]))},
         }
     return out
+
+
+def _without_gaps(rows: list[dict]) -> list[dict]:
+    """Rows without the open joints, true and found (the steps, bumps, ramps and bends alone)."""
+    return [{**r, "truth": [t for t in r["truth"] if t.kind != "gap"],
+             "found": [f for f in r["found"] if f.kind != "gap"]} for r in rows]
 
 
 def _at_least(rows: list[dict], size: float) -> list[dict]:
