@@ -15,6 +15,7 @@ import traceback
 from pathlib import Path
 
 from hoist_mj import __version__
+from hoist_mj.cli import dataset_cmd
 from hoist_mj.errors import ParameterError, UserError
 from hoist_mj.io_safe import check_out_dir, check_out_file, dumps, write_json
 from hoist_mj.model.config_io import load_config
@@ -477,6 +478,8 @@ COMMANDS = {
                "out/survey", _survey_args),
     "analytic": (cmd_analytic, "run the analytic state-space model on the scenario (Figs 3-4)", "out/analytic",
                  None),
+    "dataset": (dataset_cmd.cmd_dataset, "build a labelled guide-fault dataset (Parquet) from a spec, locally or on "
+                "Dask", "out/dataset", dataset_cmd.add_dataset_arguments),
 }
 
 

@@ -118,17 +118,20 @@ def baseline_reductions(cases: Sequence[Case], records: dict[str, dict]) -> dict
 
 
 # --------------------------------------------------------------------------- progress
-def progress_bar(label: str, total: int, done: int = 0, *, enabled: bool = True, stream=None) -> tqdm:
+def progress_bar(label: str, total: int, done: int = 0, *, enabled: bool = True, stream=None,
+                 unit: str = "case") -> tqdm:
     """``label |####      | 12/40 cases, 1 failed [00:10<00:25]`` on stderr, drawn only on a terminal.
+
+    ``unit`` names what is counted (``"case"``; the dataset generator counts ``"shard"``).
 
     ``done`` cases (resumed) count towards the bar but not towards the rate,
     so the time left is extrapolated from the cases run in this session.
     A ``stream`` given explicitly is always drawn on (tests).
     """
     disable = (not enabled) or (None if stream is None else False)  # None: tqdm's own "only on a tty"
-    bar = tqdm(total=total, initial=done, desc=label, unit="case", file=stream if stream is not None else sys.stderr,
+    bar = tqdm(total=total, initial=done, desc=label, unit=unit, file=stream if stream is not None else sys.stderr,
                disable=disable, dynamic_ncols=True, smoothing=0.0, postfix="0 failed",
-               bar_format="{desc} |{bar}| {n_fmt}/{total_fmt} cases{postfix} [{elapsed}<{remaining}]")
+               bar_format="{desc} |{bar}| {n_fmt}/{total_fmt} " + unit + "s{postfix} [{elapsed}<{remaining}]")
     bar.failed = 0
     return bar
 

@@ -35,8 +35,10 @@ LOCK = ".lock"
 
 
 @contextlib.contextmanager
-def locked(out: Path) -> Iterator[None]:
+def locked(out: Path, what: str = "sweep") -> Iterator[None]:
     """Hold ``out``'s lock for the block; refuse (``OutputError``) if another live process holds it.
+
+    ``what`` names the kind of run in the refusal (``"sweep"``, ``"dataset"``).
 
     An advisory ``flock`` on ``out/.lock``: the system releases it when the
     holder's process ends, even by SIGKILL, so a crash never leaves the folder
@@ -55,7 +57,7 @@ def locked(out: Path) -> Iterator[None]:
         except BlockingIOError:
             fh.seek(0)
             holder = fh.read().strip() or "another process"
-            raise OutputError(f"{out} is in use by another sweep ({holder}): wait for it to end, "
+            raise OutputError(f"{out} is in use by another {what} ({holder}): wait for it to end, "
                               "or choose another --out") from None
         fh.seek(0)
         fh.truncate()
