@@ -12,6 +12,14 @@ the rollers and its size fields; and last where the faults sit.  Nothing
 else enters, so a sample does not depend on ``n``, on the other samples, on
 the worker that draws it or on the order samples are run in.
 
+Steps and ramps leave their guide's face displaced, and the displacements of
+one guide add up; a face wandering without bound would put the shoes on their
+end stops.  So a step or ramp that would take its face further from the line
+than the largest height the spec draws for them (:func:`wander_limit`) is
+turned the other way (into the rollers rather than away, or back), and the
+face wanders about the line as jointed guide lengths do.  The labels carry the
+sign the fault was built with.
+
 Placement.  The faults lie between ``START_MARGIN`` above the upper rollers at
 the segment's start and the point the lower rollers reach ``tail`` seconds
 before its end, so every roller passes every fault inside the record.  Their
@@ -35,6 +43,7 @@ from hoist_mj.model.motion import HoistCycle
 from hoist_mj.model.params import Config, HoistParams, Scenario, check_config
 from hoist_mj.model.sensors import SensorParams
 from hoist_mj.studies.dataset.spec import (
+    DISPLACING_KINDS,
     EXTENT_FIELD,
     FAULT_KINDS,
     SCHEMA,
@@ -178,13 +187,24 @@ def _draw_faults(rng, spec: DatasetSpec, shifted: bool, vals: dict, params: dict
         raise ParameterError(f"the {len(drawn)} faults drawn need {hi - lo - free:g} m and the segment leaves "
                              f"{hi - lo:g} m")
     offsets = np.sort(rng.random(len(drawn))) * free
+    limit = wander_limit(vals, spec.kinds(shifted))
     faults = []
     used = 0.0
+    level = {"A": 0.0, "B": 0.0}  # each face's offset from the line after the faults so far (m)
     for (kind, side, sizes), ext, u in zip(drawn, extents, offsets):
         position = lo + float(u) + used
+        if kind in DISPLACING_KINDS:
+            if abs(level[side] + sizes["height"]) > limit:
+                sizes = {**sizes, "height": -sizes["height"]}  # the face wanders about the line
+            level[side] += sizes["height"]
         faults.append(FAULT_KINDS[kind](side=side, position=position, **sizes))
         used += ext + spacing
     return tuple(faults)
+
+
+def wander_limit(vals: dict, kinds) -> float:
+    """How far (m) steps and ramps may take a face from the line: the largest height they are drawn with."""
+    return max((vals[f"faults.{k}.height"][1] for k in DISPLACING_KINDS if k in kinds), default=0.0)
 
 
 def fault_label(fault: Fault) -> dict:

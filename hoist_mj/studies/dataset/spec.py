@@ -86,6 +86,8 @@ SIZE_FIELDS = {"step": ("height",), "bump": ("height", "length"), "gap": ("width
 EXTENT_FIELD = {"step": None, "bump": "length", "gap": "width", "bend": "length", "ramp": "length"}
 #: Kinds that can point away from the rollers (a negative offset); an open joint cannot.
 SIGNED_KINDS = ("step", "bump", "bend", "ramp")
+#: Kinds that leave the face displaced above them (their ``height`` adds to the face's offset).
+DISPLACING_KINDS = ("step", "ramp")
 #: Shortest faces the prototype reproduces today: it flattens bumps and bends shorter than about
 #: 50 mm (its guide-face chords); a spec drawing below these lengths gets a warning.  The margin
 #: (4x for bumps, 20x for bends) keeps the face well resolved until that is fixed.
@@ -534,6 +536,17 @@ def _check_models(spec: DatasetSpec, shifted: bool, label: str) -> None:
                 except ParameterError as exc:
                     raise ParameterError(f"{src}: {label}faults.{kind} can draw a fault the model cannot pass: "
                                          f"{exc}") from None
+    # A face displaced by steps and ramps (at most the largest of their heights, draw.wander_limit) still
+    # carries a bump or bend on top: the sum must leave the shoes off their end stops.
+    kinds = spec.kinds(shifted)
+    level = max((vals[f"faults.{k}.height"][1] for k in DISPLACING_KINDS if k in kinds), default=0.0)
+    on_top = max([vals[f"faults.{k}.{SIZE_FIELDS[k][0]}"][1] for k in kinds if k not in DISPLACING_KINDS
+                  and k != "gap"] + [level], default=0.0)
+    travel = min(h.shoe_travel for h in corners)
+    if level + on_top >= travel:
+        raise ParameterError(f"{src}: {label}the faults can offset a face by up to {level + on_top:g} m (steps and "
+                             f"ramps wander up to {level:g} m from the line, plus the largest size on top), allowed "
+                             f"less than hoist.shoe_travel ({travel:g} m): the shoes would hit their end stops")
     count = vals["faults.count"][1]
     if count == 0:
         return
