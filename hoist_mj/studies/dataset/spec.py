@@ -581,6 +581,8 @@ def _prototype_warnings(spec: DatasetSpec, shifted: bool, label: str) -> list[st
     vals = spec.resolved(shifted)
     out = []
     for kind, shortest in PROTOTYPE_SHORTEST.items():
+        if shifted and f"faults.{kind}.length" not in spec.shift and kind in spec.kinds(False):
+            continue  # said once, for the in-range samples
         if kind in spec.kinds(shifted) and vals[f"faults.{kind}.length"][0] < shortest:
             out.append(f"{label}faults.{kind}.length down to {vals[f'faults.{kind}.length'][0]:g} m: the prototype "
                        f"flattens {kind}s shorter than about 50 mm today; lengths of {shortest:g} m and more keep "
