@@ -15,7 +15,7 @@ import traceback
 from pathlib import Path
 
 from hoist_mj import __version__
-from hoist_mj.cli import dataset_cmd
+from hoist_mj.cli import dataset_cmd, detectors_cmd
 from hoist_mj.errors import ParameterError, UserError
 from hoist_mj.io_safe import check_out_dir, check_out_file, dumps, write_json
 from hoist_mj.model.config_io import load_config
@@ -480,6 +480,8 @@ COMMANDS = {
                  None),
     "dataset": (dataset_cmd.cmd_dataset, "build a labelled guide-fault dataset (Parquet) from a spec, locally or on "
                 "Dask", "out/dataset", dataset_cmd.add_dataset_arguments),
+    "detectors": (detectors_cmd.cmd_detectors, "score fault detectors on a dataset: fitted on train, leaderboards on "
+                  "test and shift", "out/detectors", detectors_cmd.add_detectors_arguments),
 }
 
 

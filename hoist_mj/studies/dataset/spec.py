@@ -220,6 +220,8 @@ def _number_ok(x: float, check: str) -> bool:
 
 def parse_value(path: tuple[str, ...], value: Any, leaf: Leaf) -> Any:
     """``value`` in its normal form (a range as ``[low, high]`` floats, a choice as ``{name: weight}``)."""
+    if isinstance(leaf.default, str) and value == leaf.default:
+        return value  # a key that names another (deceleration = "acceleration": the same draw)
     if leaf.form in ("range", "int_range"):
         pair = [value, value] if _is_number(value) else value
         if not (isinstance(pair, list) and len(pair) == 2 and all(_is_number(x) for x in pair)):
@@ -354,6 +356,8 @@ class DatasetSpec:
         out = {}
         for key, value in self.values.items():
             leaf = SCHEMA[tuple(key.split("."))]
+            if value is None:  # a size field of a kind the spec does not draw
+                continue
             if leaf.form == "range" and not isinstance(value, str):
                 out[key] = 0.5 * (value[0] + value[1])
             elif leaf.form == "choice":
@@ -419,7 +423,7 @@ def spec_from_dict(data: dict, source: str = "spec") -> DatasetSpec:
     values: dict[str, Any] = {}
     try:
         for path, leaf in SCHEMA.items():
-            if path in flat:
+            if flat.get(path) is not None:  # None: absent (the normal form's unused kinds)
                 values[dotted(path)] = parse_value(path, flat[path], leaf)
             elif leaf.default is None and not (path[0] == "faults" and len(path) == 3):
                 if path == ("n",):

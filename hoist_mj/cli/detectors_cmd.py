@@ -1,0 +1,62 @@
+"""``hoist-mj detectors``: fit the fault detectors on a dataset's ``train`` split, score them on ``test`` and ``shift``.
+
+Writes ``leaderboard.json``, ``leaderboard.md`` and per split
+``confusion_<split>.png`` and ``recall_vs_size_<split>.png`` into ``--out``.
+A user's own detector joins with ``--detector module:function`` or
+``--detector path/to/file.py:function`` (a callable record -> list of faults,
+see :mod:`hoist_mj.studies.detectors.base`).
+"""
+
+from __future__ import annotations
+
+import sys
+
+from hoist_mj.errors import ParameterError
+from hoist_mj.io_safe import check_out_dir, dumps, write_json, write_text
+
+
+def add_detectors_arguments(p) -> None:
+    """Arguments of ``hoist-mj detectors`` (the CLI adds --out and --json; --config does not apply)."""
+    p.add_argument("--data", required=True, metavar="DIR", help="a dataset folder written by hoist-mj dataset")
+    p.add_argument("--detectors", metavar="LIST", help="comma-separated registry names (default: all registered)")
+    p.add_argument("--detector", action="append", default=[], metavar="MODULE:FUNC",
+                   help="add your own detector, module:function or file.py:function (repeatable)")
+    p.add_argument("--splits", default="test,shift", metavar="LIST", help="splits to score (default: test,shift)")
+
+
+def cmd_detectors(args) -> int:
+    from hoist_mj.studies.detectors import board_markdown, run_detectors
+    from hoist_mj.studies.detectors.base import REGISTRY, load_user_detector
+    from hoist_mj.views import detector_figures
+
+    if getattr(args, "config", None):
+        raise ParameterError(f"--config {args.config}: not used by detectors; the dataset says which plant it ran")
+    names = None
+    if args.detectors is not None:
+        names = [n.strip() for n in args.detectors.split(",") if n.strip()]
+        for n in names:
+            if n not in REGISTRY:
+                raise ParameterError(f"--detectors: unknown detector {n!r}: allowed {', '.join(REGISTRY)}")
+    extra = dict(load_user_detector(ref) for ref in args.detector)
+    splits = tuple(s.strip() for s in args.splits.split(",") if s.strip())
+    out = check_out_dir(args.out, "--out")
+
+    def say(line: str) -> None:
+        if not args.json:
+            print(f"  {line}", file=sys.stderr)
+
+    board = run_detectors(args.data, names, extra, splits, progress=say)
+    figures = []
+    for split in board["splits"]:
+        figures.append(detector_figures.confusion(board, split, out / f"confusion_{split}.png"))
+        figures.append(detector_figures.recall_vs_size(board, split, out / f"recall_vs_size_{split}.png"))
+    board["figures"] = [str(f) for f in figures]
+    write_json(out / "leaderboard.json", board)
+    text = board_markdown(board)
+    write_text(out / "leaderboard.md", text)
+    if args.json:
+        print(dumps(board))
+        return 0
+    print(text)
+    print(f"Wrote {out}/leaderboard.json, leaderboard.md, " + ", ".join(f.name for f in figures))
+    return 0

@@ -1,0 +1,139 @@
+"""The detector benchmark: every detector fitted on ``train``, scored on ``test`` and ``shift``, a board per split.
+
+:func:`run_detectors` returns the board (a dict, what ``leaderboard.json``
+holds): per split and detector the figures of merit of
+:mod:`.scoring`, the recall per kind and per size band, the confusion
+counts; per detector its fit time and its time per record.
+:func:`board_markdown` writes it for people.  Layers: this module returns
+data; the figures are :mod:`hoist_mj.views.detector_figures`.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from hoist_mj.errors import ParameterError, UserError
+from hoist_mj.studies.dataset.load import read_dataset_manifest, records
+from hoist_mj.studies.dataset.spec import ALL_SPLITS, FAULT_KINDS
+from hoist_mj.studies.detectors.base import REGISTRY, as_detector, check_faults, make
+from hoist_mj.studies.detectors.scoring import MATCH_TOLERANCE, Tally, size_edges
+
+DEFAULT_SPLITS = ("test", "shift")
+
+
+def _km(record) -> float:
+    z = record["position_m"].to_numpy()
+    return float(z[-1] - z[0]) / 1000.0
+
+
+def _labels_of(folder, splits, manifest) -> list[dict]:
+    from hoist_mj.studies.dataset.load import iter_samples
+
+    return [f for row in iter_samples(folder, splits, columns=["faults"], manifest=manifest) for f in row["faults"]]
+
+
+def run_detectors(data: str | Path, names: Sequence[str] | None = None, extra: dict[str, Any] | None = None,
+                  splits: Sequence[str] = DEFAULT_SPLITS,
+                  progress: Callable[[str], None] | None = None) -> dict:
+    """Fit every detector on ``train``, score it on ``splits``; return the board.
+
+    Parameters
+    ----------
+    data : a folder written by ``hoist-mj dataset``.
+    names : registry names to run (default: every one in :data:`.base.REGISTRY`).
+    extra : more detectors by name (callables or detector objects), e.g. a user's own.
+    splits : the splits scored (default ``test`` and ``shift``).
+    progress : called with a line as each stage starts.
+    """
+    manifest = read_dataset_manifest(data)
+    for s in splits:
+        if s not in ALL_SPLITS:
+            raise ParameterError(f"--splits {s!r} is invalid: allowed {', '.join(ALL_SPLITS)}")
+    say = progress or (lambda line: None)
+    names = list(REGISTRY) if names is None else list(names)
+    detectors = {n: make(n) for n in names}
+    for n, d in (extra or {}).items():
+        if n in detectors:
+            raise ParameterError(f"detector {n!r} is given twice")
+        detectors[n] = as_detector(d, n)
+    if not detectors:
+        raise ParameterError("no detector to score: allowed at least one of the registry's or --detector")
+    counts = manifest["counts"]
+    info: dict[str, dict] = {}
+    for n, det in detectors.items():
+        t0 = time.perf_counter()
+        if hasattr(det, "fit"):
+            if not counts["per_split"]["train"]:
+                raise ParameterError(f"detector {n!r} learns from the train split, and {data} has no train sample")
+            say(f"fitting {n} on {counts['per_split']['train']} train samples")
+            try:
+                det.fit(records(data, ["train"], manifest=manifest))
+            except UserError:
+                raise
+            except Exception as exc:
+                raise UserError(f"detector {n!r} failed to fit: {type(exc).__name__}: {exc}") from exc
+        info[n] = {"fit_s": time.perf_counter() - t0, "predict_s": 0.0, "records": 0,
+                   "doc": (type(det).__doc__ or "").strip().splitlines()[0] if type(det).__doc__ else ""}
+    board: dict = {"dataset": {"folder": str(data), "fingerprint": manifest["fingerprint"], "seed": manifest["seed"],
+                               "n": manifest["n"], "counts": counts, "hoist_mj_version": manifest["hoist_mj_version"]},
+                   "match_tolerance_m": MATCH_TOLERANCE, "detectors": info, "splits": {}}
+    for split in splits:
+        say(f"scoring on {counts['per_split'][split]} {split} samples")
+        tallies = {n: Tally() for n in detectors}
+        for record, labels in records(data, [split], manifest=manifest):
+            sid = record.attrs["sample_id"]
+            km = _km(record)
+            for n, det in detectors.items():
+                t0 = time.perf_counter()
+                try:
+                    out = det(record.copy(deep=True))
+                except UserError:
+                    raise
+                except Exception as exc:
+                    raise UserError(f"detector {n!r} failed on sample {sid}: {type(exc).__name__}: {exc}") from exc
+                info[n]["predict_s"] += time.perf_counter() - t0
+                info[n]["records"] += 1
+                tallies[n].add(labels, check_faults(out, n, sid), km)
+        edges = size_edges(_labels_of(data, [split], manifest))
+        board["splits"][split] = {
+            "samples": counts["per_split"][split],
+            "detectors": {n: {**t.scores(), "recall_by_size": t.recall_by_size(edges)} for n, t in tallies.items()},
+        }
+    for n in info:
+        info[n]["predict_s_per_record"] = info[n]["predict_s"] / info[n]["records"] if info[n]["records"] else None
+    return board
+
+
+def _f(x, fmt: str, scale: float = 1.0) -> str:
+    return "–" if x is None else format(scale * x, fmt)
+
+
+def board_markdown(board: dict) -> str:
+    """The leaderboards as Markdown tables, best F1 first."""
+    d = board["dataset"]
+    lines = [f"# Fault detectors on dataset {d['fingerprint']} ({d['n']} samples, seed {d['seed']})", "",
+             f"Fitted on `train` ({d['counts']['per_split']['train']} samples); a prediction matches a true fault "
+             f"within {board['match_tolerance_m']:g} m of its stretch (one to one).", ""]
+    for split, sb in board["splits"].items():
+        lines += [f"## `{split}` ({sb['samples']} samples)", "",
+                  "| detector | precision | recall | F1 | position error median / 95th (cm) | size error median "
+                  "| kind accuracy | side accuracy | false alarms per km |", "|---|---|---|---|---|---|---|---|---|"]
+        order = sorted(sb["detectors"], key=lambda n: -(sb["detectors"][n]["f1"] or 0.0))
+        for n in order:
+            s = sb["detectors"][n]
+            lines.append(f"| `{n}` | {_f(s['precision'], '.3f')} | {_f(s['recall'], '.3f')} | {_f(s['f1'], '.3f')} | "
+                         f"{_f(s['position_error_median_m'], '.1f', 100)} / {_f(s['position_error_p95_m'], '.1f', 100)}"
+                         f" | {_f(s['size_error_median'], '.1%')} | {_f(s['kind_accuracy'], '.3f')} | "
+                         f"{_f(s['side_accuracy'], '.3f')} | {_f(s['false_alarms_per_km'], '.2f')} |")
+        lines += ["", "Recall per kind:", "", "| detector | " + " | ".join(FAULT_KINDS) + " |",
+                  "|---|" + "---|" * len(FAULT_KINDS)]
+        for n in order:
+            r = sb["detectors"][n]["recall_per_kind"]
+            lines.append(f"| `{n}` | " + " | ".join(_f(r[k], ".2f") for k in FAULT_KINDS) + " |")
+        lines += [""]
+    lines += ["Cost: " + "; ".join(f"`{n}` fit {i['fit_s']:.1f} s, {_f(i['predict_s_per_record'], '.3f', 1e3)} ms "
+                                   "per record" for n, i in board["detectors"].items()), ""]
+    return "\n".join(lines)
