@@ -8,9 +8,14 @@ upper pair at ``t_top(p)``, then by the lower pair at ``t_bottom(p)``, and the
 container is a rigid body, so each meeting shows on both accelerometers.
 
 Events.  Both accelerations are high-passed (4th-order Butterworth at
-``HIGHPASS_HZ``, forward and backward: no phase shift), which removes the
-body modes (about 1 Hz) and keeps the jolts a fault gives; each is divided by
-its noise, estimated robustly as ``1.4826 * MAD`` (most of a record is quiet).
+``HIGHPASS_HZ``, causal: a jolt shows from its first sample on, where a
+forward-backward filter would ring ahead of it by a tenth of a second),
+which removes the body modes (about 1 Hz) and keeps the jolts a fault
+gives; each is divided by
+its noise, estimated robustly as ``1.4826 * MAD`` (most of a record is quiet),
+and never below ``NOISE_FLOOR``.  The detectors are made for records with
+sensor noise: on a noise-free record the ringing after a jolt stays above
+the threshold, and the two passes over a fault merge into one event.
 An event is a run of samples where either normalised signal exceeds ``k``
 (runs closer than ``MERGE_S`` are one event).
 
@@ -57,6 +62,8 @@ HIGHPASS_HZ = 5.0
 BANDS_HZ = ((5.0, 30.0), (30.0, 120.0), (120.0, 450.0))
 MERGE_S = 0.03
 PAIR_TOLERANCE = 0.5  # m
+#: m/s^2: 0.1 mg, a twentieth of a MEMS accelerometer's noise at 1 kHz (hoist_mj.model.sensors).
+NOISE_FLOOR = 1e-3
 WINDOW = (-0.05, 0.25)  # s around the level's meeting time
 LONG_WINDOW = (-0.1, 0.6)  # s, for the low-passed acceleration and the strokes
 LEVELS = ("top", "bottom")
@@ -101,15 +108,15 @@ class Prepared:
         for lv, (acc, sa, sb, ca, cb) in LEVEL_CHANNELS.items():
             a = np.asarray(record[acc], dtype=float)
             self.raw[lv] = a
-            self.hp[lv] = signal.sosfiltfilt(hp, a)
+            self.hp[lv] = signal.sosfilt(hp, a)
             sigma = 1.4826 * np.median(np.abs(self.hp[lv] - np.median(self.hp[lv])))
-            self.norm[lv] = self.hp[lv] / max(sigma, 1e-12)
+            self.norm[lv] = self.hp[lv] / max(sigma, NOISE_FLOOR)
             self.low[lv] = signal.sosfiltfilt(lp, a)
             self.bands[lv] = []
             for lo, hi in BANDS_HZ:
                 hi = min(hi, 0.9 * nyq)
                 sos = signal.butter(4, (lo, hi), "bandpass", fs=self.fs, output="sos")
-                self.bands[lv].append(signal.sosfiltfilt(sos, a))
+                self.bands[lv].append(signal.sosfilt(sos, a))
             self.strokes[lv] = (np.asarray(record[sa], dtype=float), np.asarray(record[sb], dtype=float))
             self.currents[lv] = 0.5 * (np.asarray(record[ca], dtype=float) + np.asarray(record[cb], dtype=float))
         self.score = np.maximum(np.abs(self.norm["top"]), np.abs(self.norm["bottom"]))
