@@ -41,8 +41,8 @@ def cmd_detectors(args) -> int:
     splits = tuple(s.strip() for s in args.splits.split(",") if s.strip())
     out = check_out_dir(args.out, "--out")
 
-    def say(line: str) -> None:
-        if not args.json:
+    def say(line: str) -> None:  # progress for people at a terminal; a log or a pipe gets the results only
+        if not args.json and sys.stderr.isatty():
             print(f"  {line}", file=sys.stderr)
 
     board = run_detectors(args.data, names, extra, splits, progress=say)

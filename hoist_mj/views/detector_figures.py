@@ -53,6 +53,9 @@ def recall_vs_size(board: dict, split: str, path: Path) -> Path:
         ax.set_ylim(-0.03, 1.03)
         ax.grid(alpha=0.3)
     axes[0][0].set_ylabel("recall")
-    axes[0][-1].legend(fontsize=7, loc="lower right")
+    if kinds:
+        axes[0][-1].legend(fontsize=7, loc="lower right")
+    else:
+        axes[0][0].text(0.5, 0.5, "no faults in this split", ha="center", va="center", transform=axes[0][0].transAxes)
     fig.suptitle(f"{split}: recall against fault size (equal size bands per kind)", fontsize=10)
     return save_figure(fig, path)

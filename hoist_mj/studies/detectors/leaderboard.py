@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from hoist_mj.errors import ParameterError, UserError
-from hoist_mj.studies.dataset.load import read_dataset_manifest, records
+from hoist_mj.studies.dataset.load import read_dataset_manifest, records, shard_paths
 from hoist_mj.studies.dataset.spec import ALL_SPLITS, FAULT_KINDS
 from hoist_mj.studies.detectors.base import REGISTRY, as_detector, check_faults, make
 from hoist_mj.studies.detectors.scoring import MATCH_TOLERANCE, Tally, size_edges
@@ -49,6 +49,7 @@ def run_detectors(data: str | Path, names: Sequence[str] | None = None, extra: d
     progress : called with a line as each stage starts.
     """
     manifest = read_dataset_manifest(data)
+    shard_paths(data, manifest)  # every shard there before anything is fitted
     for s in splits:
         if s not in ALL_SPLITS:
             raise ParameterError(f"--splits {s!r} is invalid: allowed {', '.join(ALL_SPLITS)}")
