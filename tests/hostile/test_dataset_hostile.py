@@ -284,3 +284,20 @@ def test_relative_paths_from_another_folder(tmp_path, clean):
     assert proc.returncode == 0, proc.stderr
     assert dataset_bytes(tmp_path / "data") == reference
 
+
+
+@pytest.mark.parametrize("position", [64.5824386139844, 8.5, 412.37])
+def test_a_curved_fault_far_up_the_shaft_has_an_envelope_up_to_the_grids_edge(position):
+    # Found by the dataset generator (start heights up to 400 m): the roller envelope's grid step carries
+    # rounding far up the shaft, and the query nearest the grid's end indexed one sample past it.
+    import numpy as np
+
+    from hoist_mj.model.faults import Bump, guide_profile
+
+    bump = Bump(side="A", height=0.0116, length=0.47, position=position)
+    prof = guide_profile("A", ((0, bump),), 0.15)
+    lo, hi = bump.span()
+    z = np.linspace(lo - 0.6, hi + 0.6, 200_001)  # every 7 um: queries land at the grid's inner edges
+    y, slope = prof.envelope(z)
+    assert np.all(np.isfinite(y)) and np.all(np.isfinite(slope))
+    assert y.max() == pytest.approx(bump.height, rel=1e-3) and y[0] == 0.0 and y[-1] == 0.0

@@ -161,7 +161,9 @@ class GuideProfile:
         zg, yy, cz, cy = self._table
         R = self.R
         dz = zg[1] - zg[0]
-        K = int(np.ceil(R / dz))
+        # Far up the shaft zg[1] - zg[0] carries rounding (R / dz = 200.0000000009 at 64 m): a plain ceil
+        # would reach one sample past the grid's end for a query at its inner edge.
+        K = int(np.ceil(R / dz - 1e-6))
         # The grid runs 3 R past every fault: nearer its ends the face is on its base line.
         y_out = np.where(z < 0.5 * (zg[0] + zg[-1]), 0.0, self.final).astype(float)
         s_out = np.zeros(z.shape)
