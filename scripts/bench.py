@@ -33,7 +33,9 @@ wall time; best of ``--repeat`` runs (the least disturbed by other load).
 * ``recording``: the same run plus writing its rerun recording, against the run
   alone (``recording_overhead`` = added fraction, target <= 0.2);
 * ``fuzzy``: ``scripts/bench_fuzzy.py`` (fast evaluator vs scikit-fuzzy);
-* ``sweep``: ``scripts/bench_sweep.py`` (cases per second, serial vs 2 workers).
+* ``sweep``: ``scripts/bench_sweep.py`` (cases per second, serial vs 2 workers);
+* ``dataset``: ``scripts/bench_dataset.py`` (samples per minute of the default dataset spec, 10 s segments,
+  1 and 2 workers, the speed-up, and the time for 2000 samples here and 100 000 on 32 Dask workers).
 """
 
 from __future__ import annotations
@@ -252,6 +254,10 @@ def bench_sweep(cfg: Config, repeat: int) -> dict:
     return _script_module("bench_sweep").measure()
 
 
+def bench_dataset(cfg: Config, repeat: int) -> dict:
+    return _script_module("bench_dataset").measure()
+
+
 BENCHMARKS: dict[str, Callable[[Config, int], dict]] = {
     "bare_physics": bench_bare_physics,
     "prototype": bench_prototype,
@@ -261,6 +267,7 @@ BENCHMARKS: dict[str, Callable[[Config, int], dict]] = {
     "recording": bench_recording,
     "fuzzy": bench_fuzzy,
     "sweep": bench_sweep,
+    "dataset": bench_dataset,
 }
 
 

@@ -1,7 +1,7 @@
 """A learned detector: candidates at a low threshold, classified by gradient-boosted trees trained on ``train``.
 
 Candidates and features: :mod:`.events` (``k = K_CANDIDATES`` noise levels,
-so nearly every fault yields one; paired and unpaired; the 30 features of
+so nearly every fault yields one; paired and unpaired; the 36 features of
 :data:`hoist_mj.studies.detectors.events.FEATURE_NAMES`).  Training matches
 each ``train`` record's candidates to its true faults (:func:`.scoring.match`)
 and fits four scikit-learn ``HistGradientBoosting`` models (they take the

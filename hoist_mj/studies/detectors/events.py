@@ -7,7 +7,7 @@ ones at ``position_m - l_h1``.  A fault at height ``p`` is met twice: by the
 upper pair at ``t_top(p)``, then by the lower pair at ``t_bottom(p)``, and the
 container is a rigid body, so each meeting shows on both accelerometers.
 
-Events.  Both accelerations are high-passed (4th-order Butterworth at
+Events.  Four channels are watched.  Both accelerations are high-passed (4th-order Butterworth at
 ``HIGHPASS_HZ``, causal: a jolt shows from its first sample on, where a
 forward-backward filter would ring ahead of it by a tenth of a second),
 which removes the body modes (about 1 Hz) and keeps the jolts a fault
@@ -15,17 +15,24 @@ gives; each is divided by
 its noise, estimated robustly as ``1.4826 * MAD`` (most of a record is quiet),
 and never below ``NOISE_FLOOR``.  The detectors are made for records with
 sensor noise: on a noise-free record the ringing after a jolt stays above
-the threshold, and the two passes over a fault merge into one event.
-An event is a run of samples where either normalised signal exceeds ``k``
+the threshold, and the two passes over a fault merge into one event.  At
+each shoe level the two strokes are summed, ``stroke_A + stroke_B``: the
+container's own sway compresses one buffer as much as it extends the other,
+so the sum is the gap between the two guide faces there (scaled by the
+tyre's share of the compliance), and its change over ``2 GAP_DIFF_S``,
+divided by its own robust noise, shows smooth faults (bends, ramps, long
+bumps) that hardly jolt the accelerometers.  An event is a run of samples
+where any of the four normalised signals exceeds ``k``
 (runs closer than ``MERGE_S`` are one event).
 
-Candidates.  An event at ``t`` says "a fault at ``p_top = z_top(t)`` met by the
-upper pair, or at ``p_bottom = z_bottom(t)`` met by the lower pair".  A fault
-gives an event at ``t_top(p)`` and another at ``t_bottom(p)``: two events whose
-hypotheses agree within ``PAIR_TOLERANCE`` are a **paired** candidate at the
-upper pair's onset, ``p = z_top(t_1)``.  An event left unpaired gives two
-unpaired candidates, one per hypothesis (a fault seen on one pass only; an
-echo of another fault's jolt).
+Candidates.  A fault at ``p`` jolts the record at ``t_top(p)`` and again at
+``t_bottom(p)``.  The **paired** candidates are where both passes together
+exceed ``k`` (:func:`pair_score`: the two normalised jolts added in
+quadrature, so two jolts each just under ``k`` still count), at the upper
+pair's onset.  An event (one channel above ``k``) at ``t`` not explained by a
+paired candidate says "a fault at ``z_top(t)`` met by the upper pair, or at
+``z_bottom(t)`` met by the lower pair": two **unpaired** candidates, one per
+hypothesis (a fault seen on one pass only; an echo of another fault's jolt).
 
 Features of a candidate at ``p`` (:data:`FEATURE_NAMES`), per level
 ``L`` in (top, bottom), in a window from ``WINDOW[0]`` to ``WINDOW[1]`` around
@@ -45,6 +52,9 @@ Features of a candidate at ``p`` (:data:`FEATURE_NAMES`), per level
 * ``L_dev_a``, ``L_dev_b``: the signed largest deviation of those strokes from
   before, inside the window (m);
 * ``L_current``: the mean damper current at that level in the window (A);
+* ``L_gap_snr``: the largest normalised change of the faces' gap in the window (-);
+* ``L_gap_change``: the gap after against before (m: what a step or ramp leaves);
+* ``L_gap_dev``: its signed largest deviation from before in the long window (m: bumps, bends);
 
 and ``speed`` (m/s at ``t_top``), ``paired`` (1 or 0), ``hypothesis`` (0: the
 upper pair's, 1: the lower pair's), ``neighbours`` (other candidates within
@@ -53,6 +63,7 @@ upper pair's, 1: the lower pair's), ``neighbours`` (other candidates within
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -64,6 +75,14 @@ MERGE_S = 0.03
 PAIR_TOLERANCE = 0.5  # m
 #: m/s^2: 0.1 mg, a twentieth of a MEMS accelerometer's noise at 1 kHz (hoist_mj.model.sensors).
 NOISE_FLOOR = 1e-3
+#: m: 1 um, a tenth of the assumed stroke-sensor noise (hoist_mj.model.sensors).
+STROKE_NOISE_FLOOR = 1e-6
+#: s: half the span of the difference that turns the faces' gap into its change.
+GAP_DIFF_S = 0.01
+#: s: how far the lower pair's jolt may sit from where the upper pair's puts it.
+PAIR_JITTER_S = 0.005
+#: Each pass of a paired candidate shows at least this many noise levels.
+PAIR_MIN = 3.0
 WINDOW = (-0.05, 0.25)  # s around the level's meeting time
 LONG_WINDOW = (-0.1, 0.6)  # s, for the low-passed acceleration and the strokes
 LEVELS = ("top", "bottom")
@@ -71,7 +90,7 @@ LEVELS = ("top", "bottom")
 LEVEL_CHANNELS = {"top": ("acc_top_m_s2", "stroke_3_m", "stroke_4_m", "current_3_A", "current_4_A"),
                   "bottom": ("acc_bottom_m_s2", "stroke_1_m", "stroke_2_m", "current_1_A", "current_2_A")}
 _PER_LEVEL = ("snr", "sign", "p2p", "low", "width", "band1", "band2", "band3", "stroke_a", "stroke_b", "dev_a",
-              "dev_b", "current")
+              "dev_b", "current", "gap_snr", "gap_change", "gap_dev")
 FEATURE_NAMES = tuple(f"{lv}_{f}" for lv in LEVELS for f in _PER_LEVEL) + ("speed", "paired", "hypothesis",
                                                                           "neighbours")
 
@@ -86,6 +105,16 @@ class Candidate:
     snr: float       # the larger normalised peak of its event(s)
 
 
+@functools.lru_cache(maxsize=32)
+def _sos(kind: str, band, fs: float) -> np.ndarray:
+    """A 4th-order Butterworth section array (designed once per band and rate)."""
+    return signal.butter(4, band, kind, fs=fs, output="sos")
+
+
+def _mad_sigma(x: np.ndarray) -> float:
+    return float(1.4826 * np.median(np.abs(x - np.median(x))))
+
+
 class Prepared:
     """A record's filtered channels and geometry, computed once for its candidates and features."""
 
@@ -96,30 +125,35 @@ class Prepared:
             l_h1, l_h2 = HoistParams().l_h1, HoistParams().l_h2
         else:
             l_h1, l_h2 = cfg.hoist.l_h1, cfg.hoist.l_h2
-        self.t = np.asarray(record["time_s"], dtype=float)
-        self.z = np.asarray(record["position_m"], dtype=float)
+        # One conversion of the whole frame (column access copies the frame's attrs each time).
+        values = record.to_numpy(dtype=float)
+        col = {name: values[:, i] for i, name in enumerate(record.columns)}
+        self.t = col["time_s"]
+        self.z = col["position_m"]
         self.dt = float(np.median(np.diff(self.t)))
         self.fs = 1.0 / self.dt
         self.z_level = {"top": self.z + l_h2, "bottom": self.z - l_h1}
         self.raw, self.hp, self.norm, self.low, self.bands, self.strokes, self.currents = {}, {}, {}, {}, {}, {}, {}
-        hp = signal.butter(4, HIGHPASS_HZ, "highpass", fs=self.fs, output="sos")
-        lp = signal.butter(4, HIGHPASS_HZ, "lowpass", fs=self.fs, output="sos")
-        nyq = 0.5 * self.fs
+        self.gap, self.gap_norm = {}, {}
+        hp, lp = _sos("highpass", HIGHPASS_HZ, self.fs), _sos("lowpass", HIGHPASS_HZ, self.fs)
+        w = max(1, int(round(GAP_DIFF_S / self.dt)))
         for lv, (acc, sa, sb, ca, cb) in LEVEL_CHANNELS.items():
-            a = np.asarray(record[acc], dtype=float)
+            a = col[acc]
             self.raw[lv] = a
             self.hp[lv] = signal.sosfilt(hp, a)
-            sigma = 1.4826 * np.median(np.abs(self.hp[lv] - np.median(self.hp[lv])))
-            self.norm[lv] = self.hp[lv] / max(sigma, NOISE_FLOOR)
+            self.norm[lv] = self.hp[lv] / max(_mad_sigma(self.hp[lv]), NOISE_FLOOR)
             self.low[lv] = signal.sosfiltfilt(lp, a)
-            self.bands[lv] = []
-            for lo, hi in BANDS_HZ:
-                hi = min(hi, 0.9 * nyq)
-                sos = signal.butter(4, (lo, hi), "bandpass", fs=self.fs, output="sos")
-                self.bands[lv].append(signal.sosfilt(sos, a))
-            self.strokes[lv] = (np.asarray(record[sa], dtype=float), np.asarray(record[sb], dtype=float))
-            self.currents[lv] = 0.5 * (np.asarray(record[ca], dtype=float) + np.asarray(record[cb], dtype=float))
-        self.score = np.maximum(np.abs(self.norm["top"]), np.abs(self.norm["bottom"]))
+            self.bands[lv] = [signal.sosfilt(_sos("bandpass", (lo, min(hi, 0.45 * self.fs)), self.fs), a)
+                              for lo, hi in BANDS_HZ]
+            self.strokes[lv] = (col[sa], col[sb])
+            self.currents[lv] = 0.5 * (col[ca] + col[cb])
+            gap = col[sa] + col[sb]  # the container's own sway cancels: the faces' gap at this level
+            d = np.zeros_like(gap)
+            d[w:-w] = gap[2 * w:] - gap[:-2 * w]
+            self.gap[lv] = gap
+            self.gap_norm[lv] = d / max(_mad_sigma(d), STROKE_NOISE_FLOOR)
+        self.score = np.max([np.abs(self.norm["top"]), np.abs(self.norm["bottom"]), np.abs(self.gap_norm["top"]),
+                             np.abs(self.gap_norm["bottom"])], axis=0)
 
     def time_at(self, level: str, p: float) -> float | None:
         """First time (s) the ``level`` rollers reach height ``p``, or None if not inside the record."""
@@ -142,41 +176,65 @@ class Prepared:
         return float((self.z[j1] - self.z[j0]) / max(self.t[j1] - self.t[j0], self.dt))
 
 
-def events(prep: Prepared, k: float) -> list[tuple[float, float]]:
-    """``(onset time s, peak normalised value)`` of every event above ``k`` (module docstring)."""
-    above = prep.score > k
-    if not above.any():
+def _runs(values: np.ndarray, k: float, dt: float) -> list[tuple[int, float]]:
+    """``(onset index, peak)`` of every run of ``values > k`` (runs closer than ``MERGE_S`` are one)."""
+    idx = np.flatnonzero(values > k)
+    if idx.size == 0:
         return []
-    idx = np.flatnonzero(above)
-    gap = int(round(MERGE_S / prep.dt))
-    breaks = np.flatnonzero(np.diff(idx) > gap)
+    breaks = np.flatnonzero(np.diff(idx) > int(round(MERGE_S / dt)))
     starts = np.r_[idx[0], idx[breaks + 1]]
     ends = np.r_[idx[breaks], idx[-1]]
-    return [(float(prep.t[s]), float(prep.score[s:e + 1].max())) for s, e in zip(starts, ends)]
+    return [(int(s), float(values[s:e + 1].max())) for s, e in zip(starts, ends)]
+
+
+def events(prep: Prepared, k: float) -> list[tuple[float, float]]:
+    """``(onset time s, peak normalised value)`` of every event above ``k`` (module docstring)."""
+    return [(float(prep.t[i]), peak) for i, peak in _runs(prep.score, k, prep.dt)]
+
+
+def pair_score(prep: Prepared) -> np.ndarray:
+    """Per sample ``i``: both passes' evidence for a fault where the upper rollers are at ``i``.
+
+    ``sqrt(score_i^2 + score_j^2)``, ``j`` the sample at which the lower rollers
+    reach the same height (the largest score within ``PAIR_JITTER_S`` of it:
+    the onset of a jolt moves by a few ticks); 0 where the lower rollers never
+    get there inside the record, or where either pass is below ``PAIR_MIN``
+    (else one big jolt, with quiet at the other pass, would pair with
+    itself as the other pair's meeting 8 m away).  Two jolts each just below
+    ``k`` can still pass ``k`` together.
+    """
+    if getattr(prep, "_pair", None) is None:
+        from scipy.ndimage import maximum_filter1d
+
+        w = max(1, int(round(PAIR_JITTER_S / prep.dt)))
+        near = maximum_filter1d(prep.score, size=2 * w + 1, mode="nearest")
+        zb = prep.z_level["bottom"]
+        j = np.searchsorted(zb, prep.z_level["top"], side="left")
+        ok = (prep.z_level["top"] <= zb[-1]) & (prep.z_level["top"] >= zb[0])
+        j = np.clip(j, 0, zb.size - 1)
+        other = near[j]
+        both = np.minimum(prep.score, other) >= PAIR_MIN  # one big jolt alone is not two passes
+        prep._pair = np.where(ok & both, np.hypot(prep.score, other), 0.0)
+    return prep._pair
 
 
 def candidates(prep: Prepared, k: float) -> list[Candidate]:
-    """The fault candidates of a record at threshold ``k`` (paired first, then the unpaired hypotheses)."""
-    evs = events(prep, k)
-    tops = [float(np.interp(t, prep.t, prep.z_level["top"])) for t, _ in evs]
-    bots = [float(np.interp(t, prep.t, prep.z_level["bottom"])) for t, _ in evs]
-    pairs = []
-    for i in range(len(evs)):
-        for j in range(i + 1, len(evs)):
-            d = abs(tops[i] - bots[j])
-            if d < PAIR_TOLERANCE:
-                pairs.append((d, i, j))
-    used: set[int] = set()
-    out = []
-    for _, i, j in sorted(pairs):
-        if i in used or j in used:
-            continue
-        used |= {i, j}
-        out.append(Candidate(tops[i], True, "top", max(evs[i][1], evs[j][1])))
-    for i, (_, snr) in enumerate(evs):
-        if i not in used:
-            out.append(Candidate(tops[i], False, "top", snr))
-            out.append(Candidate(bots[i], False, "bottom", snr))
+    """The fault candidates of a record at threshold ``k`` (paired first, then the unpaired hypotheses).
+
+    Paired: the runs of :func:`pair_score` above ``k``, at the upper rollers'
+    height at the run's onset.  Unpaired: every event of the four channels
+    (:func:`events`) taken as either pass, where no paired candidate lies
+    within ``PAIR_TOLERANCE`` (echoes of a jolt met by the other pair among
+    them).
+    """
+    zt = prep.z_level["top"]
+    out = [Candidate(float(zt[i]), True, "top", peak) for i, peak in _runs(pair_score(prep), k, prep.dt)]
+    paired = np.array([c.position for c in out])
+    for t, snr in events(prep, k):
+        for hyp in LEVELS:
+            p = float(np.interp(t, prep.t, prep.z_level[hyp]))
+            if paired.size == 0 or np.min(np.abs(paired - p)) >= PAIR_TOLERANCE:
+                out.append(Candidate(p, False, hyp, snr))
     return sorted(out, key=lambda c: (not c.paired, c.position))
 
 
@@ -213,6 +271,10 @@ def features(prep: Prepared, cands: list[Candidate]) -> np.ndarray:
                      width, *bands, float(sa[after].mean() - pre_a), float(sb[after].mean() - pre_b),
                      float(da[np.argmax(np.abs(da))]), float(db[np.argmax(np.abs(db))]),
                      float(prep.currents[lv][w].mean())]
+            g, gn = prep.gap[lv], prep.gap_norm[lv]
+            dg = g[lw] - g[before].mean()
+            vals += [float(np.max(np.abs(gn[w]))), float(g[after].mean() - g[before].mean()),
+                     float(dg[np.argmax(np.abs(dg))])]
         t_top = prep.time_at("top", c.position)
         speed = prep.speed_at(t_top) if t_top is not None else prep.speed_at(prep.t[-1])
         neighbours = int(np.sum(np.abs(positions - c.position) < 2.0)) - 1
