@@ -16,8 +16,10 @@ a fit is reproducible):
 * ``offset``: true minus candidate position (m), on the matched candidates.
 
 Prediction keeps the candidates whose probability of "none" is below 1/2;
-its confidence is 1 - P(none); of two kept candidates closer than
-``DEDUPE_M``, the less confident goes.
+its confidence is 1 - P(none).  A bend or a ramp jolts at both ends: of two
+kept candidates of one kind closer than that kind's extent (the 95th
+percentile of its length in ``train``, at least ``DEDUPE_M``), the later
+goes; of two of any kinds closer than ``DEDUPE_M``, the less confident.
 """
 
 from __future__ import annotations
@@ -65,6 +67,7 @@ class SklearnClassifier:
 
     def __init__(self):
         self.models: dict = {}
+        self.extent: dict[str, float] = {}
 
     def fit(self, samples) -> SklearnClassifier:
         from threadpoolctl import threadpool_limits
@@ -76,7 +79,10 @@ class SklearnClassifier:
 
     def _fit_all(self, samples) -> SklearnClassifier:
         X, kinds, matched_rows, sides, sizes, offsets = [], [], [], [], [], []
+        lengths: dict[str, list[float]] = {k: [] for k in FAULT_KINDS}
         for record, labels in samples:
+            for f in labels:
+                lengths[f["kind"]].append(f["end"] - f["position"])
             prep = Prepared(record)
             cands = candidates(prep, K_CANDIDATES)
             if not cands:
@@ -101,6 +107,7 @@ class SklearnClassifier:
         self.models["size"] = self._fit(_model("regressor"), Xm, np.array(sizes), 0.0)
         self.models["offset"] = self._fit(_model("regressor"), Xm, np.array(offsets), 0.0)
         self.training = {"candidates": len(X), "matched": len(matched_rows)}
+        self.extent = {k: max(DEDUPE_M, float(np.percentile(v, 95))) for k, v in lengths.items() if v}
         return self
 
     @staticmethod
@@ -142,12 +149,17 @@ class SklearnClassifier:
             kind = kinds[n] if kinds[n] in FAULT_KINDS else "step"
             out.append({"kind": kind, "side": str(sides[n]), "position": float(cands[r].position + offs[n]),
                         MAIN_SIZE[kind]: float(sizes[n]), "confidence": float(1.0 - p_none[r])})
-        return _dedupe(out)
+        return _dedupe(out, self.extent)
 
 
-def _dedupe(faults: list[dict]) -> list[dict]:
+def _dedupe(faults: list[dict], extent: dict[str, float]) -> list[dict]:
+    starts: list[dict] = []
+    for f in sorted(faults, key=lambda f: f["position"]):  # a fault's far end after its start: drop it
+        reach = extent.get(f["kind"], DEDUPE_M)
+        if not any(g["kind"] == f["kind"] and 0 <= f["position"] - g["position"] < reach for g in starts):
+            starts.append(f)
     kept: list[dict] = []
-    for f in sorted(faults, key=lambda f: -f["confidence"]):
+    for f in sorted(starts, key=lambda f: -f["confidence"]):
         if all(abs(f["position"] - g["position"]) >= DEDUPE_M for g in kept):
             kept.append(f)
     return sorted(kept, key=lambda f: f["position"])

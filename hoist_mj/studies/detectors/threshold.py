@@ -4,7 +4,10 @@ Every paired candidate (:mod:`.events`: a jolt met by the upper pair, then by
 the lower pair at the same height) whose peak exceeds ``k`` noise levels is
 a fault.  Fitting on ``train`` chooses:
 
-* ``k`` from :data:`K_GRID`, the one with the best F1 (:mod:`.scoring`);
+* ``k`` from :data:`K_GRID` and the merging distance from :data:`MERGE_GRID`
+  (candidates closer than it to the one before are that fault's far end: a
+  bend or a ramp jolts at both ends), the pair with the best F1
+  (:mod:`.scoring`);
 * the position offset: the median of (true - candidate) position over the
   matched pairs (a jolt starts where the roller first touches, before or
   after the fault's nominal start);
@@ -27,6 +30,7 @@ from hoist_mj.studies.detectors.events import FEATURE_NAMES, Prepared, candidate
 from hoist_mj.studies.detectors.scoring import Tally, match
 
 K_GRID = (5.0, 6.0, 8.0, 10.0, 12.0, 15.0, 20.0, 30.0)
+MERGE_GRID = (0.0, 1.0, 2.0, 3.0)  # m
 _COL = {n: i for i, n in enumerate(FEATURE_NAMES)}
 
 
@@ -35,8 +39,9 @@ class ThresholdPeak:
 
     name = "threshold_peak"
 
-    def __init__(self, k: float = 10.0):
+    def __init__(self, k: float = 10.0, merge: float = 1.0):
         self.k = k
+        self.merge = merge
         self.offset = 0.0
         self.kind = "step"
         self.positive_side = "A"
@@ -45,6 +50,15 @@ class ThresholdPeak:
     def _found(self, prep: Prepared, k: float) -> tuple[list, np.ndarray]:
         cands = [c for c in candidates(prep, k) if c.paired]
         return cands, features(prep, cands) if cands else np.zeros((0, len(FEATURE_NAMES)))
+
+    @staticmethod
+    def _merged(cands: list, merge: float) -> list[int]:
+        """Indices of the candidates kept: each farther than ``merge`` from the last one kept."""
+        keep: list[int] = []
+        for i, c in enumerate(cands):  # paired candidates come sorted by position
+            if not keep or c.position - cands[keep[-1]].position >= merge:
+                keep.append(i)
+        return keep
 
     def fit(self, samples) -> ThresholdPeak:
         per_k: dict[float, list] = {k: [] for k in K_GRID}
@@ -59,15 +73,17 @@ class ThresholdPeak:
         if kinds:
             self.kind = kinds.most_common(1)[0][0]
 
-        def f1(k: float) -> float:
+        def f1(k: float, merge: float) -> float:
             tally = Tally()
             for labels, cands, _, km in per_k[k]:
-                tally.add(labels, [{"position": c.position} for c in cands], km)
+                tally.add(labels, [{"position": cands[i].position} for i in self._merged(cands, merge)], km)
             return tally.detection()["f1"] or 0.0
 
-        self.k = max(K_GRID, key=lambda k: (f1(k), k))
+        self.k, self.merge = max(((k, m) for k in K_GRID for m in MERGE_GRID), key=lambda km: (f1(*km), km))
         offsets, votes, logs = [], Counter(), []
-        for labels, cands, feats, _ in per_k[self.k]:
+        for labels, cands_all, feats_all, _ in per_k[self.k]:
+            keep = self._merged(cands_all, self.merge)
+            cands, feats = [cands_all[i] for i in keep], feats_all[keep]
             for i, j in match(labels, [{"position": c.position} for c in cands]):
                 t = labels[i]
                 offsets.append(t["position"] - cands[j].position)
@@ -90,6 +106,8 @@ class ThresholdPeak:
     def __call__(self, record) -> list[dict]:
         prep = Prepared(record)
         cands, feats = self._found(prep, self.k)
+        keep = self._merged(cands, self.merge)
+        cands, feats = [cands[i] for i in keep], feats[keep]
         out = []
         other = "B" if self.positive_side == "A" else "A"
         for c, f in zip(cands, feats):
