@@ -272,3 +272,15 @@ def test_a_killed_build_resumes_to_the_uninterrupted_dataset(tmp_path):
     assert len(res.reused) == len(kept) and len(res.ran) == 8 - len(kept)
     build_dataset(spec, tmp_path / "full", ExecutorSpec(workers=1), progress=False)
     assert dataset_bytes(cut) == dataset_bytes(tmp_path / "full")
+
+
+def test_hugging_face_datasets_loads_the_samples_and_labels_as_documented(small, tmp_path, monkeypatch):
+    datasets = pytest.importorskip("datasets")  # not a dependency: checked where it is installed
+    monkeypatch.setenv("HF_DATASETS_OFFLINE", "1")
+    spec, out, _ = small
+    samples = datasets.load_dataset("parquet", data_dir=str(out / "samples"), split="train",
+                                    cache_dir=str(tmp_path / "cache"))
+    assert samples.num_rows == spec.n and sorted(samples["sample_id"]) == list(range(spec.n))
+    labels = datasets.load_dataset("parquet", data_files=str(out / "labels.parquet"), split="train",
+                                   cache_dir=str(tmp_path / "cache"))
+    assert labels.num_rows == int(pd.read_parquet(out / "labels.parquet").shape[0])
