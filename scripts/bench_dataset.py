@@ -15,7 +15,9 @@ From the serial cost per sample it extrapolates: the default dataset (2000
 samples) on the 2 workers measured here, and 100 000 samples on 32 Dask
 workers, assuming each of the 32 keeps the per-worker rate measured with 2
 here (the parallel efficiency of 2 workers; a cluster node with a core per
-worker and no other load does better).
+worker and no other load does better).  On a shared machine the wall time
+per sample counts the other work too, so both are also given from the CPU
+time per sample (``dataset_sample_cpu_s``, what an unshared core takes).
 """
 
 from __future__ import annotations
@@ -50,6 +52,7 @@ def measure(samples: int = SAMPLES, rounds: int = ROUNDS) -> dict:
     specs = {"1": ExecutorSpec(workers=1), "2": ExecutorSpec(workers=2)}
     best = {k: float("inf") for k in specs}
     engines: dict = {}
+    cpu: list[float] = []
     with contextlib.ExitStack() as stack:
         pools = {}
         for k, es in specs.items():
@@ -63,6 +66,7 @@ def measure(samples: int = SAMPLES, rounds: int = ROUNDS) -> dict:
                     res = build_dataset(spec, Path(tmp) / "d", es, progress=False, pool=pools[k])
                     best[k] = min(best[k], time.perf_counter() - t0)
                     engines = res.manifest["sessions"][-1]["engines"]
+                    cpu.append(res.manifest["sessions"][-1]["sample_cpu_s_mean"])
                     if res.failed:
                         raise RuntimeError(f"benchmark sample failed: {res.failed[0]}")
     per_min = {k: 60.0 * samples / best[k] for k in specs}
@@ -71,9 +75,12 @@ def measure(samples: int = SAMPLES, rounds: int = ROUNDS) -> dict:
     n_big, workers = CLUSTER
     out.update({"dataset_samples_per_min_1_worker": per_min["1"], "dataset_samples_per_min_2_workers": per_min["2"],
                 "dataset_speedup_2_over_1": best["1"] / best["2"], "dataset_sample_cost_s": cost,
-                "dataset_engines": engines,
+                "dataset_sample_cpu_s": min(cpu), "dataset_engines": engines,
                 "dataset_default_2000_estimate_min": DEFAULT_N / per_min["2"],
-                "dataset_100k_on_32_dask_workers_estimate_h": n_big * cost / (workers * efficiency) / 3600.0})
+                "dataset_100k_on_32_dask_workers_estimate_h": n_big * cost / (workers * efficiency) / 3600.0,
+                # The same from the CPU time per sample: what 32 unshared cores would take at this efficiency.
+                "dataset_100k_on_32_dask_workers_from_cpu_h": n_big * min(cpu) / (workers * efficiency) / 3600.0,
+                "dataset_default_2000_on_2_idle_cores_from_cpu_min": DEFAULT_N * min(cpu) / (2 * efficiency) / 60.0})
     return out
 
 

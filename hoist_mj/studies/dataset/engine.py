@@ -273,6 +273,7 @@ def _session(started: str, t0: float, result: DatasetResult, facts: list[dict]) 
     return {"started": started, "wall_time_s": wall, "executor": result.executor, "shards_run": len(result.ran),
             "samples_run": n, "samples_per_minute": 60.0 * n / wall if wall > 0 and n else None,
             "sample_wall_s_mean": sum(f["wall_s"] for f in facts) / n if n else None,
+            "sample_cpu_s_mean": sum(f["cpu_s"] for f in facts) / n if n else None,
             "engines": dict(Counter(f["engine"] for f in facts))}
 
 

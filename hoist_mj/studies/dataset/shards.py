@@ -93,14 +93,15 @@ def run_sample(spec: DatasetSpec, i: int) -> tuple[dict, dict]:
     from hoist_mj import cosim
     from hoist_mj.studies.sweep.events import run_warnings, warning_text
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     d = draw_sample(spec, i)
     res = cosim.run(d.config, d.controller, plant_kind="prototype")
     rec = record_channels(res, d.config)
     row = {"sample_id": i, "split": d.split, **d.params, "n_faults": len(d.faults),
            "faults": [fault_label(f) for f in d.faults],
            "warnings": warning_text(run_warnings(res.meta.get("events"))), **rec}
-    return row, {"engine": res.meta["engine"], "wall_s": time.perf_counter() - t0}
+    # CPU time besides wall time: on a shared machine the wall time counts the other work too.
+    return row, {"engine": res.meta["engine"], "wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0}
 
 
 def make_shard(task: ShardTask) -> dict:
