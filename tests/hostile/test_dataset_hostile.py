@@ -67,6 +67,7 @@ BAD_SPECS = {
                                       "cannot be rolled over"),
     "faces on the end stops": (_edit("height = [0.004, 0.01]", "height = [0.004, 0.049]"), "end stop"),
     "n = 0": (_edit("n = 4", "n = 0"), "n = 0 is invalid"),
+    "no n and no --n": (_edit("n = 4\n", ""), "n is missing"),
     "huge n": (_edit("n = 4", "n = 1_000_000_000"), "allowed an integer from 1 to 10,000,000"),
     "fractional n": (_edit("n = 4", "n = 2.5"), "not an integer"),
     "shard size 0": (_edit("shard_size = 2", "shard_size = 0"), "shard_size = 0"),

@@ -369,7 +369,7 @@ class DatasetSpec:
     # -- checks ----------------------------------------------------------
     def _check_n(self) -> None:
         where = f"{self.source}: " if self.source else ""
-        if self.n > MAX_SAMPLES:
+        if self.n is not None and self.n > MAX_SAMPLES:
             raise ParameterError(f"{where}n = {self.n} is invalid: allowed an integer from 1 to {MAX_SAMPLES:,}")
         if self.shard_size > MAX_SHARD_SIZE:
             raise ParameterError(f"{where}shard_size = {self.shard_size} is invalid: allowed an integer from 1 to "
