@@ -284,3 +284,10 @@ def test_hugging_face_datasets_loads_the_samples_and_labels_as_documented(small,
     labels = datasets.load_dataset("parquet", data_files=str(out / "labels.parquet"), split="train",
                                    cache_dir=str(tmp_path / "cache"))
     assert labels.num_rows == int(pd.read_parquet(out / "labels.parquet").shape[0])
+
+
+def test_a_dask_local_cluster_gives_the_same_bytes(small, tmp_path):
+    pytest.importorskip("distributed")
+    spec, out, _ = small
+    build_dataset(spec, tmp_path / "dask", ExecutorSpec(dask_local=2), progress=False)
+    assert dataset_bytes(tmp_path / "dask") == dataset_bytes(out)
