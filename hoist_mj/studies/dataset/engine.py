@@ -184,7 +184,9 @@ def claim(out: Path, spec: DatasetSpec, fingerprint: str, *, resume: bool, force
 
 def check_disk(out: Path, spec: DatasetSpec, n_samples: int) -> None:
     """Refuse a build that certainly cannot fit on ``out``'s disk (an estimate from the record's size)."""
-    ticks = int(round(spec.values["segment.duration"] / 0.001)) + 1
+    from hoist_mj.model.params import Scenario
+
+    ticks = int(round(spec.values["segment.duration"] / Scenario().control_period)) + 1  # the record's rows
     need = n_samples * ticks * DISK_BYTES_PER_TICK
     free = shutil.disk_usage(out).free
     if need > free:
