@@ -284,6 +284,10 @@ def test_hugging_face_datasets_loads_the_samples_and_labels_as_documented(small,
     labels = datasets.load_dataset("parquet", data_files=str(out / "labels.parquet"), split="train",
                                    cache_dir=str(tmp_path / "cache"))
     assert labels.num_rows == int(pd.read_parquet(out / "labels.parquet").shape[0])
+    # The card's front matter names both configurations: the folder alone loads too.
+    by_card = datasets.load_dataset(str(out), "labels", split="train", cache_dir=str(tmp_path / "cache"))
+    assert by_card.num_rows == labels.num_rows
+    assert datasets.load_dataset(str(out), split="train", cache_dir=str(tmp_path / "cache")).num_rows == spec.n
 
 
 def test_a_dask_local_cluster_gives_the_same_bytes(small, tmp_path):

@@ -302,3 +302,26 @@ def test_a_curved_fault_far_up_the_shaft_has_an_envelope_up_to_the_grids_edge(po
     y, slope = prof.envelope(z)
     assert np.all(np.isfinite(y)) and np.all(np.isfinite(slope))
     assert y.max() == pytest.approx(bump.height, rel=1e-3) and y[0] == 0.0 and y[-1] == 0.0
+
+
+def test_ctrl_c_disguised_as_another_error_by_the_call_it_lands_in_still_stops_the_build(tmp_path, monkeypatch):
+    # pybind11 turns a KeyboardInterrupt raised while it converts MuJoCo's arguments into a TypeError (seen
+    # here): the serial build must stop on it, not record the sample as failed and go on.
+    from hoist_mj.studies.dataset import shards
+
+    def run_sample(spec, i):
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(1.0)  # the handler runs here
+        except KeyboardInterrupt:
+            raise TypeError("incompatible function arguments") from None
+        raise AssertionError("Ctrl-C never arrived")
+
+    monkeypatch.setattr(shards, "run_sample", run_sample)
+    spec = load_spec(write_spec(tmp_path))
+    before = signal.getsignal(signal.SIGINT)
+    with pytest.raises(KeyboardInterrupt):
+        build_dataset(spec, tmp_path / "out", ExecutorSpec(workers=1), progress=False)
+    assert signal.getsignal(signal.SIGINT) is before
+    assert json.loads((tmp_path / "out" / "dataset.json").read_text())["status"] == "interrupted"
+    assert not list((tmp_path / "out" / "samples").glob("part-*"))

@@ -243,8 +243,10 @@ def build_dataset(spec: DatasetSpec, out: str | Path, exec_spec: ExecutorSpec | 
         started = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
         facts: list[dict] = []
         try:
-            _run_shards(spec, out, plan, pending, exec_spec, fingerprint, code, result, facts, progress=progress,
-                        on_executor=on_executor, pool=pool, max_pool_restarts=max_pool_restarts)
+            with sh.ctrl_c_noted():
+                _run_shards(spec, out, plan, pending, exec_spec, fingerprint, code, result, facts,
+                            progress=progress, on_executor=on_executor, pool=pool,
+                            max_pool_restarts=max_pool_restarts)
         except BaseException:
             with contextlib.suppress(Exception):
                 io_safe.write_json(out / MANIFEST, {**manifest, "status": "interrupted",
