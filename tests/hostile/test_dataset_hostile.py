@@ -319,9 +319,13 @@ def test_ctrl_c_disguised_as_another_error_by_the_call_it_lands_in_still_stops_t
 
     monkeypatch.setattr(shards, "run_sample", run_sample)
     spec = load_spec(write_spec(tmp_path))
-    before = signal.getsignal(signal.SIGINT)
-    with pytest.raises(KeyboardInterrupt):
-        build_dataset(spec, tmp_path / "out", ExecutorSpec(workers=1), progress=False)
-    assert signal.getsignal(signal.SIGINT) is before
+    # Ctrl-C at its default, as a command started from a terminal has it (a background job ignores it).
+    inherited = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            build_dataset(spec, tmp_path / "out", ExecutorSpec(workers=1), progress=False)
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # the build put it back
+    finally:
+        signal.signal(signal.SIGINT, inherited)
     assert json.loads((tmp_path / "out" / "dataset.json").read_text())["status"] == "interrupted"
     assert not list((tmp_path / "out" / "samples").glob("part-*"))
