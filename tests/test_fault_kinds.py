@@ -53,17 +53,19 @@ def test_window_equals_the_fixed_build_of_a_piecewise_flat_face(monkeypatch):
     np.testing.assert_allclose(window["roller_force"], fixed["roller_force"], atol=1e-6)
 
 
-def test_curved_face_converges_with_chord_length_without_rim_bounces():
-    """A 5 m, 8 mm bend at 9 m/s: the acceleration RMS at the default chord (25 mm) is within 0.1 %
-    of the run at 12.5 mm, and no roller leaves its guide (the analytic model says it never does)."""
+def test_curved_face_converges_with_the_control_period_without_rim_bounces():
+    """A 5 m, 8 mm bend at 9 m/s: the window rebuilds its boxes every control tick, so the run converges
+    as the tick shrinks; at 1 ms the acceleration RMS is within 0.1 % of the run at 0.5 ms (measured
+    0.03 %), and no roller leaves its guide (the analytic model says it never does)."""
     cfg = with_overrides(load_config(EXAMPLES / "bend.toml"), {"scenario.duration": 4.0})
     rms = {}
-    for seg in (0.0125, guide_faces.SEGMENT_LENGTH):
-        plant, sig = _run(cfg, segment_length=seg)
-        rms[seg] = float(np.sqrt(np.mean(sig["acc"] ** 2)))
+    for tick in (0.001, 0.0005):
+        c = with_overrides(cfg, {"scenario.control_period": tick, "scenario.physics_timestep": tick / 2})
+        plant, sig = _run(c)
+        rms[tick] = float(np.sqrt(np.mean(sig["acc"] ** 2)))
         ev = plant.events(sig)
         assert not ev.brief_losses and not ev.contact_losses
-    assert rms[guide_faces.SEGMENT_LENGTH] == pytest.approx(rms[0.0125], rel=1e-3)
+    assert rms[0.001] == pytest.approx(rms[0.0005], rel=1e-3)
 
 
 def test_trapezoid_drive_tracks_the_cycle_from_rest():

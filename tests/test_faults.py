@@ -53,7 +53,7 @@ def test_grid_envelope_matches_the_closed_form(fault):
     assert exact.exact
     grid = GuideProfile("A", ((0, fault),), R)
     object.__setattr__(grid, "exact", False)
-    grid._table = grid._sampled_table()
+    grid._face = grid._sampled_face()
     z = np.linspace(8.0, 9.0, 5001)
     np.testing.assert_allclose(grid.envelope(z)[0], exact.envelope(z)[0], atol=2e-6)
 

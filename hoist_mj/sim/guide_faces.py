@@ -1,48 +1,53 @@
-"""The prototype's guide faces: each guide's profile as straight boxes, fixed or in a window that follows each roller.
+"""The prototype's guide faces: fixed boxes for a face of a few flat pieces, else a window of boxes that
+follows each roller, rebuilt from the roller-centre envelope every control tick.
 
-Every face is a polyline of chords (:meth:`hoist_mj.model.faults.GuideProfile.chords`):
-one box per flat stretch, split at every edge (a step's riser is the box's end
-face, an open joint is no box), and chords at most ``segment_length`` long
-where the face is curved.  The rollers touch the boxes through explicit
-``<pair>`` contacts (unilateral, exact sphere-over-box geometry, see
-:mod:`hoist_mj.sim.prototype_model`).
+A guide face is cut at its edges (a step's riser, an open joint's rims) into
+*pieces* (:meth:`hoist_mj.model.faults.GuideProfile.pieces`).  The rollers touch
+boxes through explicit ``<pair>`` contacts (unilateral, exact sphere-over-box
+geometry, see :mod:`hoist_mj.sim.prototype_model`).
 
-A face whose every joint is an edge (steps, gaps: a few boxes) is built once,
-fixed.  Any other face is a *window*: each roller has a pool of boxes paired
-with it alone, and before every control tick :meth:`GuideWindow.place` puts
-into its pool (chord ``j`` always in slot ``j mod K``)
+A face of flat pieces only (steps, gaps: a few boxes) is built once, fixed: one
+box per piece, its end faces at the edges, so the roller rolls over an edge's
+exact corner.  Any other face is a *window*: each roller has a pool of boxes
+paired with it alone, one slot per piece within its reach, and before every
+control tick (from node height ``z_k`` to ``z_k+1`` of the roller's centre)
+:meth:`GuideWindow.place` puts in each slot
 
-* every chord within ``reach`` of the roller that ends at an edge (so a step
-  or a gap inside a curved face keeps its exact geometry), and
-* the one chord under the roller's contact point, lengthened along its own
-  line past its joints by one tick's travel.
+* for a flat piece, its box as the fixed build has it (exact);
+* for a curved piece, the box whose face is the secant of that piece's envelope
+  between the tick's two nodes, moved one roller radius towards the guide and
+  cut at the piece's edges: the roller centre runs through the exact envelope
+  at both nodes and straight between them -- what the analytic model's
+  first-order hold of the same envelope gives its rollers;
+* for a curved piece whose contact is on one of its edges at either node (the
+  roller rolls over that corner), the box through the exact corner along the
+  face's own direction there.
 
-Two reasons, both measured (``models/VALIDATION.md``, ``scripts/guide_segments.py``).
-A seam between two boxes in contact at once makes two near-rigid contacts in
-parallel, twice as stiff as the time constant allows: on a 5 m bend the
-fixed polyline gave 6 rim bounces at 0.4 m chords and 139 at 0.0125 m, and the
-error grew as the chords shrank.  And a box costs every physics step whether
-a roller is near it or not (~0.08 us per box and pair with MuJoCo 4.0.1 here:
-400 boxes would slow the default plant fourfold), so a 500 m irregular guide
-must not be built whole.  With one curved chord at a time the roller's path is
-the polyline's with its corners cut at the tick where its contact point
-passes them (a penetration change of at most ``angle x speed x tick``), and
-the results converge as the chords shrink.  ``reach`` exceeds the roller
-radius by twice the largest travel in one tick, so an edge chord is in place
-before a roller can touch it; a test holds a window equal to the fixed build
-of a piecewise-flat face.
+Why, measured (``models/VALIDATION.md``).  The envelope is right for every face
+the schema accepts: the roller touches the face where the envelope says,
+however short or sharp the fault (over a needle the roller centre circles its
+tip).  The earlier window held a polyline of the face in 25 mm chords and
+activated the chord under the roller centre: a fault shorter than a chord was
+one flat chord (a 5 mm x 20 mm bump gave 0.4 % of its impact), and a fault
+shorter than the roller's footprint put the contact far from under the centre.
+One box per piece: two boxes touching one roller at once (a seam) are two
+near-rigid contacts in parallel, twice as stiff as their time constant allows,
+and the rim bounces.  Few boxes: a box costs every physics step whether a
+roller is near it or not (~0.08 us per box and pair, MuJoCo 4.0.1).  The
+secant's error is the tick's, at most ``Delta^2 |y''| / 8`` between nodes
+(``Delta`` the travel in one tick; on a cap ``|y''| <= 1 / R``: 67 um at 9 m/s, 1 ms,
+R = 0.15 m); :func:`unresolved_faults` says where that is large against the fault.
 """
 
 from __future__ import annotations
 
-import bisect
 import math
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
-from hoist_mj.model.faults import Chords
+from hoist_mj.model.faults import Chords, GuideProfile
 from hoist_mj.model.guide import (
     SHOE_SIDES,
     SIDE_SIGN,
@@ -54,14 +59,19 @@ from hoist_mj.model.motion import HoistCycle
 from hoist_mj.model.params import Config
 from hoist_mj.sim.contact import SHOES
 
-#: Longest chord (m) on a curved face.  Chosen on the convergence study in
-#: ``models/VALIDATION.md`` (bend, random and bump faces): at 0.025 m the container's
-#: acceleration RMS is within 0.1 % of its value at 0.0125 m.
-SEGMENT_LENGTH = 0.025
+#: Chord length (m) of the polyline that draws a curved face (recordings, exported visual faces).
+DRAW_SEGMENT = 0.025
 #: Piecewise-flat faces with more boxes than this are built as a window too (cost per box, see above).
 MAX_FIXED_CHORDS = 40
 #: Where an unused window box waits (m, far below any guide).
 _PARK = np.array([0.0, 0.0, -1.0e5])
+#: Length (m) a window box runs past the roller's path in a tick, each way: the container's pitch
+#: moves a roller's height by ~1 mm off the cycle's (theta ~ 2e-3 rad at ~1 m from the axis).
+MARGIN = 0.005
+#: Ticks of window boxes computed at once (bounded memory on a long shaft).
+CHUNK_TICKS = 1024
+#: A contact within this distance (m) of a piece's end is on its edge.
+_AT_EDGE = 1e-9
 
 
 @dataclass(frozen=True)
@@ -83,13 +93,8 @@ class FaceBoxes:
         return len(self.z0)
 
 
-def face_boxes(chords: Chords, side: str, half_span: float, thick: float, extend: float = 0.0) -> FaceBoxes:
-    """Boxes of thickness ``thick`` (m) whose roller-side faces are the chords of guide ``side``.
-
-    A chord joined to its neighbour without an edge is lengthened along its own
-    line by ``extend`` (m) at that joint: in a window only one such chord is
-    active at a time, and the roller must not roll off its end within a tick.
-    """
+def face_boxes(chords: Chords, side: str, half_span: float, thick: float) -> FaceBoxes:
+    """Boxes of thickness ``thick`` (m) whose roller-side faces are the chords of guide ``side``."""
     s = SIDE_SIGN[side]  # +1: the face of A points to +x
     x_rest = -s * half_span
     n = len(chords)
@@ -99,61 +104,118 @@ def face_boxes(chords: Chords, side: str, half_span: float, thick: float, extend
     smooth_hi = np.concatenate([smooth_joint, [False]])
     pos, quat, size = np.zeros((n, 3)), np.zeros((n, 4)), np.zeros((n, 3))
     for j in range(n):
-        xa, xb = x_rest + s * y0[j], x_rest + s * y1[j]
-        if y0[j] == y1[j] and not (smooth_lo[j] or smooth_hi[j]):
-            # flat between edges: an upright box (the same arithmetic as one long guide)
+        xa = x_rest + s * y0[j]
+        if y0[j] == y1[j]:
+            # flat: an upright box (the same arithmetic as one long guide)
             pos[j] = [xa - s * 0.5 * thick, 0.0, 0.5 * (z0[j] + z1[j])]
             quat[j] = [1.0, 0.0, 0.0, 0.0]
             size[j] = [0.5 * thick, 0.5 * thick, 0.5 * (z1[j] - z0[j])]
             continue
-        dx, dz = xb - xa, z1[j] - z0[j]
-        length = math.hypot(dx, dz)
-        phi = math.atan2(dx, dz)  # rotation about +y taking local z onto the chord
-        along = np.array([math.sin(phi), 0.0, math.cos(phi)])
-        normal = np.array([math.cos(phi), 0.0, -math.sin(phi)])  # local x in the world
-        e_lo, e_hi = extend * smooth_lo[j], extend * smooth_hi[j]
-        mid = np.array([0.5 * (xa + xb), 0.0, 0.5 * (z0[j] + z1[j])]) + 0.5 * (e_hi - e_lo) * along
-        pos[j] = mid - s * 0.5 * thick * normal
-        quat[j] = [math.cos(0.5 * phi), 0.0, math.sin(0.5 * phi), 0.0]
-        size[j] = [0.5 * thick, 0.5 * thick, 0.5 * (length + e_lo + e_hi)]
+        p, q, sz = tilted_boxes(np.array([z0[j]]), np.array([y0[j]]), np.array([z1[j]]), np.array([y1[j]]),
+                                side, half_span, thick)
+        pos[j], quat[j], size[j] = p[0], q[0], sz[0]
     at_edge = np.ones(n, dtype=bool) if n < 2 else ~(smooth_lo & smooth_hi)
     slope = (y1 - y0) / np.maximum(z1 - z0, 1e-300)
     return FaceBoxes(pos, quat, size, z0, z1, at_edge, slope, np.linalg.norm(size, axis=1))
 
 
+def tilted_boxes(z0, y0, z1, y1, side: str, half_span: float, thick: float):
+    """Poses (centre (n, 3), quaternion (n, 4), half sizes (n, 3)) of boxes of thickness ``thick`` whose
+    roller-side faces run from (z0, y0) to (z1, y1) (height up the shaft, offset into the rollers; m)."""
+    s = SIDE_SIGN[side]
+    x_rest = -s * half_span
+    xa, xb = x_rest + s * y0, x_rest + s * y1
+    dx, dz = xb - xa, z1 - z0
+    length = np.hypot(dx, dz)
+    phi = np.arctan2(dx, dz)  # rotation about +y taking local z onto the face
+    n = len(z0)
+    pos, quat, size = np.zeros((n, 3)), np.zeros((n, 4)), np.zeros((n, 3))
+    # The box lies on the guide's side of its face: local x (cos phi, 0, -sin phi) is the face normal.
+    pos[:, 0] = 0.5 * (xa + xb) - s * 0.5 * thick * np.cos(phi)
+    pos[:, 2] = 0.5 * (z0 + z1) + s * 0.5 * thick * np.sin(phi)
+    quat[:, 0], quat[:, 2] = np.cos(0.5 * phi), np.sin(0.5 * phi)
+    size[:, 0] = size[:, 1] = 0.5 * thick
+    size[:, 2] = 0.5 * length
+    return pos, quat, size
+
+
+@dataclass(frozen=True)
+class Piece:
+    """A stretch of face between two edges, ``lo`` to ``hi`` (m; +-inf at the guide's ends).
+
+    ``flat``: one constant offset ``level`` (m) all along.  ``corner_lo`` / ``corner_hi``: the face's
+    offset (m) and slope (m/m) at that end, from inside the piece (``None`` at an open end).
+    """
+
+    lo: float
+    hi: float
+    flat: bool
+    level: float
+    corner_lo: tuple[float, float] | None
+    corner_hi: tuple[float, float] | None
+
+
+def face_pieces(prof: GuideProfile) -> tuple[Piece, ...]:
+    """The pieces of a guide face (:meth:`GuideProfile.pieces`) with what the window needs of each."""
+    out = []
+    for lo, hi in prof.pieces():
+        flat = prof.is_flat(lo, hi)
+        mid = 0.5 * (lo + hi) if math.isfinite(lo) and math.isfinite(hi) else (
+            hi - 1.0 if math.isfinite(hi) else lo + 1.0 if math.isfinite(lo) else 0.0)
+        level = float(prof.offset(np.array([mid]))[0])
+        eps = 1e-6 if not (math.isfinite(lo) and math.isfinite(hi)) else min(1e-6, 0.25 * (hi - lo))
+        c_lo = c_hi = None
+        if math.isfinite(lo):
+            y = float(prof.offset(np.array([lo]))[0])
+            c_lo = (y, 0.0 if flat else (float(prof.offset(np.array([lo + eps]))[0]) - y) / eps)
+        if math.isfinite(hi):
+            y = float(prof.offset(np.array([hi]), left=True)[0])
+            c_hi = (y, 0.0 if flat else (y - float(prof.offset(np.array([hi - eps]))[0])) / eps)
+        out.append(Piece(float(lo), float(hi), flat, level, c_lo, c_hi))
+    return tuple(out)
+
+
 @dataclass(frozen=True)
 class FaceLayout:
-    """How each guide is built: its boxes and whether they sit in a window (per side)."""
+    """How each guide is built: fixed boxes (per side) or a window over its pieces, and the pool size."""
 
     boxes: dict[str, FaceBoxes]
     windowed: dict[str, bool]
-    reach: float
+    pieces: dict[str, tuple[Piece, ...]]
     slots: dict[str, int]
+    reach: float
+    extent: tuple[float, float]  # heights (m) the guides cover for the run
 
 
-def face_layout(config: Config, segment_length: float | None = None) -> FaceLayout:
-    """The chords of both guides as boxes for ``config`` (``segment_length`` m, default ``SEGMENT_LENGTH``)."""
+def face_layout(config: Config) -> FaceLayout:
+    """The faces of both guides for ``config``: fixed boxes where every piece is flat and there are few."""
     hoist, _, scenario = config
-    seg = SEGMENT_LENGTH if segment_length is None else segment_length
     R = hoist.roller_radius
     z_lo, z_hi = guide_extent(config)
     profs = guide_profiles(hoist, scenario)
     v_max = HoistCycle(scenario).max_speed
-    reach = R + 2.0 * v_max * scenario.control_period + 0.01
-    boxes, windowed, slots = {}, {}, {}
+    reach = R + v_max * scenario.control_period + MARGIN
+    boxes, windowed, pieces, slots = {}, {}, {}, {}
     for side in ("A", "B"):
-        boxes[side] = face_boxes(profs[side].chords(z_lo, z_hi, seg), side, 0.5 * hoist.guide_span, R,
-                                 extend=v_max * scenario.control_period + 0.005)
-        # Fixed boxes only where every joint is an edge (no seam in a face a roller rolls across).
-        windowed[side] = len(boxes[side]) > MAX_FIXED_CHORDS or not boxes[side].at_edge.all()
-        slots[side] = _pool_size(boxes[side], reach) if windowed[side] else 0
-    return FaceLayout(boxes, windowed, reach, slots)
+        prof = profs[side]
+        curved = any(not f.piecewise_flat for _, f in prof.faults)
+        fixed = None if curved else face_boxes(prof.chords(z_lo, z_hi, DRAW_SEGMENT), side, 0.5 * hoist.guide_span, R)
+        windowed[side] = fixed is None or len(fixed) > MAX_FIXED_CHORDS
+        boxes[side] = fixed
+        pieces[side] = face_pieces(prof) if windowed[side] else ()
+        slots[side] = _pool_size(pieces[side], reach) if windowed[side] else 0
+    return FaceLayout(boxes, windowed, pieces, slots, reach, (z_lo, z_hi))
 
 
-def _pool_size(b: FaceBoxes, reach: float) -> int:
-    """Most chords a window of length 2 * reach can overlap, plus one."""
-    ends = np.searchsorted(b.z0, b.z1 + 2.0 * reach, side="left")
-    return int(np.max(ends - np.arange(len(b)))) + 1
+def _pool_size(pieces: tuple[Piece, ...], reach: float) -> int:
+    """Most pieces a roller's reach (2 * reach long) can overlap at once."""
+    lo = np.array([p.lo for p in pieces])
+    hi = np.array([p.hi for p in pieces])
+    most = 1
+    for i in range(len(pieces)):
+        # A window starting just below the top of piece i.
+        most = max(most, int(np.sum((hi > hi[i] - 1e-12) & (lo < hi[i] + 2.0 * reach))))
+    return most
 
 
 def window_geom(side: str, shoe: int, slot: int) -> str:
@@ -164,65 +226,206 @@ def fixed_geom(side: str, j: int) -> str:
     return f"guide_{side.lower()}" if j == 0 else f"guide_{side.lower()}_{j}"
 
 
+@dataclass
+class _Roller:
+    side: str
+    dz: float      # roller height relative to the centre of mass (m)
+    first: int     # its first slot in the window's arrays
+    slots: int
+
+
+@dataclass
+class _Poses:
+    """Window geom poses for a run of ticks: arrays (ticks, geoms, ...)."""
+
+    pos: np.ndarray
+    quat: np.ndarray
+    size: np.ndarray
+    rbound: np.ndarray
+    aabb: np.ndarray
+
+    def at(self, i: int) -> tuple[np.ndarray, ...]:
+        return self.pos[i], self.quat[i], self.size[i], self.rbound[i], self.aabb[i]
+
+
 class GuideWindow:
     """Moves each roller's pool of boxes along its guide (see the module docstring)."""
 
     def __init__(self, model: mujoco.MjModel, config: Config, layout: FaceLayout):
         self.model = model
         self.layout = layout
-        self.R = config.hoist.roller_radius
-        heights = shoe_heights(config.hoist)
-        self.rollers = []  # (height offset, boxes, geom ids, current chord per slot)
-        for i, side, dz in zip(SHOES, SHOE_SIDES, heights):
+        hoist, _, scenario = config
+        self.R = hoist.roller_radius
+        self.half_span = 0.5 * hoist.guide_span
+        self.profiles = guide_profiles(hoist, scenario)
+        self.rollers: list[_Roller] = []
+        ids: list[int] = []
+        for i, side, dz in zip(SHOES, SHOE_SIDES, shoe_heights(hoist)):
             if not layout.windowed[side]:
                 continue
             K = layout.slots[side]
-            ids = np.array([model.geom(window_geom(side, i, k)).id for k in range(K)])
-            # The compiler marks a box built upright as sharing its body's orientation, and
-            # kinematics then ignores geom_quat: these boxes get their pose at run time.
-            model.geom_sameframe[ids] = 0
-            b = layout.boxes[side]
-            lists = (b.z0.tolist(), b.z1.tolist(), b.slope.tolist(), b.at_edge.tolist())
-            self.rollers.append([float(dz), b, ids.tolist(), [-1] * K, (-1, -1, -1), lists])
+            self.rollers.append(_Roller(side, float(dz), len(ids), K))
+            ids += [model.geom(window_geom(side, i, k)).id for k in range(K)]
+        self.ids = np.array(ids, dtype=int)
+        # The compiler marks a box built upright as sharing its body's orientation, and
+        # kinematics then ignores geom_quat: these boxes get their pose at run time.
+        model.geom_sameframe[self.ids] = 0
+        contiguous = len(ids) > 0 and np.array_equal(self.ids, np.arange(ids[0], ids[0] + len(ids)))
+        self._sel = slice(ids[0], ids[0] + len(ids)) if contiguous else self.ids
+        self.dt = scenario.control_period
+        # The container's height at every tick node (the hoist drive tracks this law).
+        self.z_nodes = HoistCycle(scenario).height(np.arange(scenario.n_ticks + 2) * self.dt)
+        self._static = {side: self._static_boxes(side) for side in ("A", "B") if layout.windowed[side]}
+        self._chunk_k0 = -1
+        self._chunk: _Poses | None = None
+        self._last_size: np.ndarray | None = None
 
     def __bool__(self) -> bool:
         return bool(self.rollers)
 
-    def place(self, z_cm: float) -> None:
-        """Put the chords within ``reach`` of each roller (container centre at height ``z_cm``, m) in its pool."""
-        m, reach, R = self.model, self.layout.reach, self.R
-        for r in self.rollers:
-            dz, b, ids, current, last, (z0, z1, slope, at_edge) = r
-            z = z_cm + dz
-            n = len(z0)
-            j_lo = bisect.bisect_right(z1, z - reach)
-            j_hi = bisect.bisect_left(z0, z + reach)
-            # The chord under the contact point, which sits R * slope above the centre.
-            j0 = min(max(bisect.bisect_right(z0, z) - 1, 0), n - 1)
-            j_c = min(max(bisect.bisect_right(z0, z + R * slope[j0]) - 1, 0), n - 1)
-            if (j_lo, j_hi, j_c) == last:
+    # -- placing -----------------------------------------------------------
+    def place(self, z_cm: float, tick: int | None = None) -> None:
+        """Put into each roller's pool the boxes of the pieces within its reach for the control tick ``tick``
+        (container centre at height ``z_cm``, m).  Without a tick (or off the hoisting cycle by more than
+        1 mm) the boxes are built for this height and the roller standing still."""
+        if not self.rollers:
+            return
+        if tick is not None and 0 <= tick < len(self.z_nodes) - 1 and abs(z_cm - self.z_nodes[tick]) < 1e-3:
+            k0 = tick - tick % CHUNK_TICKS
+            if k0 != self._chunk_k0:
+                self._chunk = self._poses(k0, min(k0 + CHUNK_TICKS, len(self.z_nodes) - 1))
+                self._chunk_k0 = k0
+            self._write(*self._chunk.at(tick - k0))
+        else:
+            self._write(*self._poses_at(np.array([z_cm]), np.array([z_cm])).at(0))
+
+    def _write(self, pos, quat, size, rbound, aabb) -> None:
+        m, sel = self.model, self._sel
+        m.geom_pos[sel] = pos
+        m.geom_quat[sel] = quat
+        if self._last_size is None or not np.array_equal(size, self._last_size):
+            m.geom_size[sel] = size
+            m.geom_rbound[sel] = rbound
+            m.geom_aabb[sel, 3:] = aabb
+            self._last_size = size.copy()
+
+    def poses_at_tick(self, tick: int) -> _Poses:
+        """Window box poses (one row per slot) for control tick ``tick``."""
+        return self._poses(tick, tick + 1)
+
+    # -- building ----------------------------------------------------------
+    def _static_boxes(self, side: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Boxes of the flat pieces of ``side`` (exact, the fixed build's arithmetic); curved pieces: zeros."""
+        pieces = self.layout.pieces[side]
+        n = len(pieces)
+        pos, quat, size = np.zeros((n, 3)), np.zeros((n, 4)), np.zeros((n, 3))
+        z_lo, z_hi = self.layout.extent
+        for j, p in enumerate(pieces):
+            if not p.flat:
                 continue
-            r[4] = (j_lo, j_hi, j_c)
-            K = len(ids)
-            if j_hi - j_lo > K:
-                raise RuntimeError(f"guide window: {j_hi - j_lo} chords near a roller at z = {z:.3f} m, pool of {K}")
-            # The chords at an edge within reach (a step's riser, a gap's rims), and the chord under
-            # the contact point: two curved chords are never active together (no seam contact).
-            want = [-1] * K
-            for j in range(j_lo, j_hi):
-                if at_edge[j] or j == j_c:
-                    want[j % K] = j
-            for k in range(K):
-                j = want[k]
-                if j == current[k]:
+            a, b = max(p.lo, z_lo), min(p.hi, z_hi)
+            fb = face_boxes(Chords(np.array([a]), np.array([p.level]), np.array([b]), np.array([p.level])),
+                            side, self.half_span, self.R)
+            pos[j], quat[j], size[j] = fb.pos[0], fb.quat[0], fb.size[0]
+        return pos, quat, size
+
+    def _poses(self, k0: int, k1: int) -> _Poses:
+        """Window geom poses for ticks ``k0`` to ``k1 - 1``."""
+        return self._poses_at(self.z_nodes[k0:k1], self.z_nodes[k0 + 1:k1 + 1])
+
+    def _poses_at(self, zc_s: np.ndarray, zc_e: np.ndarray) -> _Poses:
+        """Window geom poses for ticks whose container centre runs from ``zc_s`` to ``zc_e`` (m)."""
+        T, G = len(zc_s), len(self.ids)
+        R = self.R
+        pos = np.tile(_PARK, (T, G, 1))
+        quat = np.zeros((T, G, 4))
+        quat[:, :, 0] = 1.0
+        size = np.full((T, G, 3), 0.5 * R)
+        used = np.zeros((T, G), dtype=bool)
+        for r in self.rollers:
+            pieces = self.layout.pieces[r.side]
+            lo = np.array([p.lo for p in pieces])
+            hi = np.array([p.hi for p in pieces])
+            zs, ze = zc_s + r.dz, zc_e + r.dz
+            path_lo = np.minimum(zs, ze) - R - MARGIN
+            path_hi = np.maximum(zs, ze) + R + MARGIN
+            near = np.nonzero((lo < path_hi.max()) & (hi > path_lo.min()))[0]
+            st_pos, st_quat, st_size = self._static[r.side]
+            for j in near:
+                ticks = np.nonzero((lo[j] < path_hi) & (hi[j] > path_lo))[0]
+                if not len(ticks):
                     continue
-                g = ids[k]
-                if j < 0:
-                    m.geom_pos[g] = _PARK
-                else:
-                    m.geom_pos[g] = b.pos[j]
-                    m.geom_quat[g] = b.quat[j]
-                    m.geom_size[g] = b.size[j]
-                    m.geom_rbound[g] = b.rbound[j]
-                    m.geom_aabb[g, 3:] = b.size[j]
-                current[k] = j
+                box = r.first + j % r.slots
+                if used[ticks, box].any():
+                    raise RuntimeError(f"guide window: more than {r.slots} pieces of guide {r.side} within reach "
+                                       f"of a roller")
+                used[ticks, box] = True
+                p = pieces[j]
+                if p.flat:
+                    pos[ticks, box], quat[ticks, box], size[ticks, box] = st_pos[j], st_quat[j], st_size[j]
+                    continue
+                ok, bp, bq, bs = self._curved(r.side, p, zs[ticks], ze[ticks])
+                t = ticks[ok]
+                pos[t, box], quat[t, box], size[t, box] = bp[ok], bq[ok], bs[ok]
+        rbound = np.linalg.norm(size, axis=2)
+        aabb = size
+        return _Poses(pos, quat, size, rbound, aabb)
+
+    def _curved(self, side: str, p: Piece, zs: np.ndarray, ze: np.ndarray):
+        """Per tick (roller centre from ``zs`` to ``ze``, m): whether piece ``p`` gets a box, and its pose:
+        the face one radius off the secant of the piece's envelope (a tangent with one node in reach), or
+        through the piece's corner where the roller's contact is on it."""
+        R = self.R
+        prof = self.profiles[side]
+        n = len(zs)
+        y, u = prof.contact(np.concatenate([zs, ze]), within=(p.lo, p.hi))
+        ys, ye, us, ue = y[:n], y[n:], u[:n], u[n:]
+        in_s, in_e = np.isfinite(ys), np.isfinite(ye)
+        ys, ye = np.where(in_s, ys, 0.0), np.where(in_e, ye, 0.0)  # -inf: no face of the piece within R
+        foot_s, foot_e = zs + us, ze + ue
+        at_lo = np.isfinite(p.lo) & ((in_s & (foot_s <= p.lo + _AT_EDGE)) | (in_e & (foot_e <= p.lo + _AT_EDGE)))
+        at_hi = np.isfinite(p.hi) & ((in_s & (foot_s >= p.hi - _AT_EDGE)) | (in_e & (foot_e >= p.hi - _AT_EDGE)))
+        both = in_s & in_e
+        travel = np.hypot(ze - zs, np.where(both, ye - ys, 0.0))
+        # The face segment of each box, (z0, y0) to (z1, y1), in (height, offset into the roller).
+        ya = np.where(in_s, ys, ye)
+        za = np.where(in_s, zs, ze)
+        ua = np.where(in_s, us, ue)
+        secant = both & (np.abs(ze - zs) > 1e-12)
+        dz = np.where(secant, ze - zs, 1.0)
+        dy = np.where(secant, ye - ys, ua / np.sqrt(np.clip(R * R - ua * ua, 1e-300, None)))
+        norm = np.hypot(dz, dy)
+        tz, ty = dz / norm, dy / norm
+        nz, ny = -ty, tz  # normal towards the roller
+        fz, fy = za - R * nz, ya + R - R * ny  # foot of the first node's centre on the box face
+        back = np.where(secant, MARGIN, np.abs(ze - zs) + MARGIN)  # a tangent: either way from its node
+        ahead = np.where(secant, travel + MARGIN, back)
+        z0, y0 = fz - back * tz, fy - back * ty
+        z1, y1 = fz + ahead * tz, fy + ahead * ty
+        # Over a corner: the box through it along the face there, into the piece.
+        for hit, c, direction in ((at_lo & ~at_hi, p.corner_lo, 1.0), (at_hi, p.corner_hi, -1.0)):
+            if c is None or not hit.any():
+                continue
+            zc = p.lo if direction > 0 else p.hi
+            yc, slope = c
+            cz, cy = direction / math.hypot(1.0, slope), direction * slope / math.hypot(1.0, slope)
+            length = travel[hit] + 2.0 * MARGIN
+            z0[hit], y0[hit] = zc, yc
+            z1[hit], y1[hit] = zc + length * cz, yc + length * cy
+        # Cut at the piece's edges (a box that runs past an edge would carry the roller over it).
+        keep = (in_s | in_e) & (np.maximum(z0, z1) > p.lo) & (np.minimum(z0, z1) < p.hi)
+        for lim, below in ((p.lo, True), (p.hi, False)):
+            if not math.isfinite(lim):
+                continue
+            for za_, ya_, zb_, yb_ in ((z0, y0, z1, y1), (z1, y1, z0, y0)):
+                bad = ((za_ < lim) if below else (za_ > lim)) & keep & (zb_ != za_)
+                w = (lim - za_[bad]) / (zb_[bad] - za_[bad])
+                ya_[bad] = ya_[bad] + w * (yb_[bad] - ya_[bad])
+                za_[bad] = lim
+        # The box's face runs up the shaft (its normal then points to the roller).
+        order = z1 < z0
+        z0, z1 = np.where(order, z1, z0), np.where(order, z0, z1)
+        y0, y1 = np.where(order, y1, y0), np.where(order, y0, y1)
+        keep &= z1 > z0
+        pos, quat, size = tilted_boxes(z0, y0, z1, y1, side, self.half_span, R)
+        return keep, pos, quat, size

@@ -90,13 +90,13 @@ class Prototype:
     (MuJoCo would silently reset it) or leaves the space between the guides.
     """
 
-    def __init__(self, config: Config, scene: bool = False, segment_length: float | None = None):
+    def __init__(self, config: Config, scene: bool = False):
         self.config = config
         hoist, _, scenario = config
-        self.spec = build_spec(config, scene, segment_length)
+        self.spec = build_spec(config, scene)
         self.model = self.spec.compile()
-        # Long curved guides are a window of boxes that follows each roller (guide_faces).
-        self.guide_window = GuideWindow(self.model, config, face_layout(config, segment_length)) or None
+        # Curved or long guides are a window of boxes that follows each roller (guide_faces).
+        self.guide_window = GuideWindow(self.model, config, face_layout(config)) or None
         # A hoisting cycle other than constant speed: the drive tracks the position-time law.
         cycle = HoistCycle(scenario)
         self._cycle = None if cycle.constant else cycle
@@ -146,7 +146,7 @@ class Prototype:
         """
         d = self.data
         if self.guide_window is not None:
-            self.guide_window.place(float(d.qpos[0]))
+            self.guide_window.place(float(d.qpos[0]), self.k)
         if self._cycle is not None:
             t = self.k * self.dt
             z_ref = self._cycle.height_at(t)

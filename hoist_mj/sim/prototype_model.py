@@ -83,25 +83,23 @@ def check_geometry(config: Config) -> None:
 
 
 # ----------------------------------------------------------------- parts
-def add_guides(spec: mujoco.MjSpec, config: Config, segment_length: float | None = None) -> dict[int, list[str]]:
+def add_guides(spec: mujoco.MjSpec, config: Config) -> dict[int, list[str]]:
     """Guides A (at -x) and B (at +x) built from their profiles; returns, per shoe, the face geoms its roller touches.
 
-    Each face is its profile's polyline as boxes (:mod:`hoist_mj.sim.guide_faces`):
-    one box per flat stretch, split only at an edge, chords of at most
-    ``segment_length`` where the face is curved.  A face with a joint that is
-    not an edge (any curved face), or with many boxes, gets a window instead: a
-    pool of boxes per roller that ``GuideWindow`` fills before each tick.
+    Each face is cut at its edges into pieces (:mod:`hoist_mj.sim.guide_faces`).
+    A face of a few flat pieces is one box per piece, fixed; any other face gets
+    a window: a pool of boxes per roller that ``GuideWindow`` fills before each
+    tick, one per piece in reach, built from the roller-centre envelope.
 
     Why boxes: a sphere against a box gives one contact with exact
-    circle-over-edge geometry, so a step, a gap and a ramp are exact, and a
-    chord's error on a curve is its sagitta (``L^2 / (8 rho)``: 0.02 um for a
-    25 mm chord on a 5 m, 8 mm bend).  A height field was tried and rejected:
-    its prism contacts (several per roller, depth from the convex solver) gave a
-    roller pressed with 4 kN on a flat field a +-290 N (7 %) ripple at 20 mm
-    cells and lost the roller at 5 mm cells.  Why a window, and the chord
-    length: the convergence study in ``models/VALIDATION.md``.
+    circle-over-edge geometry, so a step and a gap are exact, and a box whose
+    face is one roller radius off the envelope's secant puts the roller centre
+    on the envelope.  A height field was tried and rejected: its prism contacts
+    (several per roller, depth from the convex solver) gave a roller pressed
+    with 4 kN on a flat field a +-290 N (7 %) ripple at 20 mm cells and lost
+    the roller at 5 mm cells.  Why a window: ``models/VALIDATION.md``.
     """
-    layout = face_layout(config, segment_length)
+    layout = face_layout(config)
     faces: dict[int, list[str]] = {i: [] for i in SHOES}
     for side in ("A", "B"):
         body = spec.worldbody.add_body(name=f"guide_{side.lower()}", childclass="hoist")
@@ -221,21 +219,20 @@ def contact_stiffness_from(model: mujoco.MjModel, geom: str, timestep: float) ->
 
 
 # ----------------------------------------------------------------- assembly
-def build_spec(config: Config, scene: bool = False, segment_length: float | None = None) -> mujoco.MjSpec:
+def build_spec(config: Config, scene: bool = False) -> mujoco.MjSpec:
     """The model as an :class:`mujoco.MjSpec` with every number from ``config``.
 
     Parameters
     ----------
     config : hoist, faults and scenario.
     scene : wrap it in ``models/scene.xml`` (lights, cameras, shaft walls).
-    segment_length : longest chord of a curved guide face (m; default ``guide_faces.SEGMENT_LENGTH``).
     """
     check_geometry(config)
     hoist, fault, scenario = config
     R = hoist.roller_radius
     spec = mujoco.MjSpec.from_file(str(BASE_XML))
     spec.option.timestep = scenario.physics_timestep
-    faces = add_guides(spec, config, segment_length)
+    faces = add_guides(spec, config)
 
     cont = spec.body("container")
     cont.mass = hoist.m

@@ -20,6 +20,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from hoist_mj.errors import ParameterError
 from hoist_mj.model.fields import validate_numbers, value_error
 
 SIDES = ("A", "B")
@@ -76,6 +77,28 @@ class Fault:
         where the face is curved (the ends of the span included)."""
         a, b = self.span()
         return np.array([a, b])
+
+    def exact_points(self) -> tuple[float, ...]:
+        """Heights (m) where the face must be sampled exactly, besides its breaks and the ends of its span
+        (a bump's crest: a roller over a short bump touches little else)."""
+        return ()
+
+    def kinks(self) -> tuple[float, ...]:
+        """Heights (m) where the face's slope may jump (its breaks and the ends of its span, and any corner
+        of a face of straight pieces): the sampled face does not interpolate across them."""
+        return (*self.breaks(), *self.span())
+
+    def feature_length(self) -> float | None:
+        """Length (m) along the shaft over which the face's shape turns by one radian (a bump of length
+        ``L``: ``L / (2 pi)``), or ``None`` for a face of straight pieces: how finely it must be sampled."""
+        return None
+
+    def resolution_error(self, index: int | None, max_samples: int, per_feature: int) -> ParameterError:
+        """The refusal of a fault whose face needs more than ``max_samples`` samples (``per_feature`` per
+        :meth:`feature_length`)."""
+        a, b = self.span()
+        return ParameterError(f"{label_of(self, index)}: its face over {b - a:g} m needs more than "
+                              f"{max_samples:,} samples ({per_feature} per {self.feature_length():g} m)")
 
     def exact_envelope(self, z: np.ndarray, R: float) -> tuple[np.ndarray, np.ndarray] | None:
         """Closed-form roller-centre path and its slope, or ``None`` (then it is computed on a grid)."""

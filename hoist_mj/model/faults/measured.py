@@ -113,6 +113,12 @@ class MeasuredProfile(Fault):
             ends.append(self.positions[-1])
         return tuple(ends)
 
+    def exact_points(self):
+        return tuple(self.positions)  # a straight face between them: its corners are these points
+
+    def kinks(self):
+        return (*self.breaks(), *self.positions)
+
     def vertices(self, segment_length):
         z = np.asarray(self.positions)
         a, b = self.span()

@@ -20,9 +20,15 @@ import numpy as np
 
 from hoist_mj.errors import ParameterError
 from hoist_mj.model.faults.base import Fault, label_of
+from hoist_mj.model.faults.envelope import SampledFace, Stretch, slope_of
 
 #: Envelope grid points per roller radius (error <= dz^2 / (8 R) = 0.5 um at R = 0.15 m).
 GRID_PER_RADIUS = 200
+#: Samples per :meth:`Fault.feature_length` (the length over which its shape turns by a radian) where
+#: the R / GRID_PER_RADIUS grid is coarser than that: a short bump or bend, short waves of a random guide.
+SAMPLES_PER_FEATURE = 16
+#: Most face samples one guide may need (memory ~ 16 bytes each; a 500 m guide at R / 200: 0.7 million).
+MAX_FACE_SAMPLES = 6_000_000
 
 
 @dataclass(frozen=True)
@@ -48,7 +54,9 @@ class GuideProfile:
         self._check_overlaps()
         self.final = float(sum(f.final for _, f in self.faults))
         self.exact = self._exact_applies()
-        self._table = None if self.exact or not self.faults else self._sampled_table()
+        self._face: SampledFace | None = None
+        if not self.exact and self.faults:
+            self._face = self._sampled_face()
 
     # -- geometry ---------------------------------------------------------
     def offset(self, z: np.ndarray, left: bool = False) -> np.ndarray:
@@ -59,12 +67,17 @@ class GuideProfile:
             out = out + f.offset(z, left)
         return out
 
-    def envelope(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Roller-centre displacement into the roller (m) and its slope along the shaft (m/m) at heights ``z``."""
+    def envelope(self, z: np.ndarray, within: tuple[float, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Roller-centre displacement into the roller (m) and its slope along the shaft (m/m) at heights ``z``.
+
+        ``within = (lo, hi)``: the envelope of one piece of the face alone (:meth:`pieces`; ``-inf``
+        where none of it lies within a roller radius).
+        """
         z = np.asarray(z, dtype=float)
         if not self.faults:
-            return np.zeros_like(z), np.zeros_like(z)
-        if self.exact:
+            if within is None or (within[0] == -np.inf and within[1] == np.inf):
+                return np.zeros_like(z), np.zeros_like(z)
+        elif self.exact and within is None:
             if len(self.faults) == 1:  # the common case, bit for bit the fault's own closed form
                 return self.faults[0][1].exact_envelope(z, self.R)
             y, s = np.zeros_like(z), np.zeros_like(z)
@@ -72,7 +85,49 @@ class GuideProfile:
                 yi, si = f.exact_envelope(z, self.R)
                 y, s = y + yi, s + si
             return y, s
-        return self._grid_envelope(z)
+        y, u = self.contact(z, within)
+        return y, slope_of(u, self.R)
+
+    def contact(self, z: np.ndarray, within: tuple[float, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Envelope (m, as :meth:`envelope`) from the sampled face, and where the roller touches the face: the
+        contact's height minus ``z`` (m).  The face is sampled on first use if its envelope has closed forms."""
+        z = np.asarray(z, dtype=float)
+        return self._grid_envelope(z, within)
+
+    def edges(self) -> np.ndarray:
+        """Heights (m) where the face jumps or starts or stops (an open joint's ends), sorted."""
+        if not self.faults:
+            return np.zeros(0)
+        zb = np.unique(np.array([b for _, f in self.faults for b in f.breaks()], dtype=float))
+        if not len(zb):
+            return zb
+        lo, hi = self.offset(zb, left=True), self.offset(zb)
+        jump = np.isnan(lo) | np.isnan(hi) | (lo != hi)
+        return zb[jump]
+
+    def pieces(self) -> list[tuple[float, float]]:
+        """The face as pieces between its edges, ``(lo, hi)`` in m (open ends: +-inf), none over a missing face."""
+        e = self.edges()
+        bounds = np.concatenate([[-np.inf], e, [np.inf]])
+        out = []
+        for a, b in zip(bounds[:-1], bounds[1:]):
+            if np.isfinite(a) and np.isfinite(b):
+                mid = 0.5 * (a + b)
+            else:
+                mid = (b - 1.0) if np.isfinite(b) else (a + 1.0) if np.isfinite(a) else 0.0
+            if not np.isnan(self.offset(np.array([mid]))[0]):
+                out.append((float(a), float(b)))
+        return out
+
+    def is_flat(self, lo: float, hi: float) -> bool:
+        """True when the face is one constant offset between ``lo`` and ``hi`` (m): no curved fault there."""
+        for _, f in self.faults:
+            if f.piecewise_flat:
+                continue
+            a, b = f.span()
+            if b > lo and a < hi:
+                return False
+        return True
 
     def extents(self) -> list[tuple[float, float]]:
         """Per fault, heights (m) of the roller centre where its path starts and stops following the fault."""
@@ -110,12 +165,15 @@ class GuideProfile:
         return Chords(arr[:, 0], arr[:, 1], arr[:, 2], arr[:, 3])
 
     def largest_offset(self) -> float:
-        """Largest |offset| (m) of the face (on its edges, vertices and the envelope grid)."""
+        """Largest |offset| (m) of the face (on its edges, vertices, exact points and samples)."""
         if not self.faults:
             return 0.0
-        z = [np.asarray(f.breaks() + tuple(f.span()), dtype=float) for _, f in self.faults]
-        z.extend(np.asarray(f.vertices(self.R / 4), dtype=float) for _, f in self.faults)
-        zz = np.concatenate(z)
+        if self._face is not None:
+            vals = np.concatenate([s.y for s in self._face.stretches] + [self._face.py])
+            vals = vals[np.isfinite(vals)]
+            return float(np.max(np.abs(vals))) if len(vals) else 0.0
+        zz = np.concatenate([self._exact_heights()]
+                            + [np.asarray(f.vertices(self.R / 4), dtype=float) for _, f in self.faults])
         vals = np.concatenate([self.offset(zz), self.offset(zz, left=True)])
         return float(np.nanmax(np.abs(vals))) if np.any(np.isfinite(vals)) else 0.0
 
@@ -138,70 +196,105 @@ class GuideProfile:
         spans = sorted(f.span() for _, f in self.faults)
         return all(b[0] - a[1] > 2.0 * self.R for a, b in itertools.pairwise(spans))
 
-    def _sampled_table(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """The face on a grid over the faulted stretch (``-inf``: no face) and its exact edge points."""
+    def _exact_heights(self) -> np.ndarray:
+        """Heights (m) the sampled face holds exactly: every break, every fault's ends and exact points."""
+        pts = [np.asarray((*f.breaks(), *f.span()), dtype=float) for _, f in self.faults]
+        pts += [np.asarray(f.exact_points(), dtype=float) for _, f in self.faults]
+        return np.unique(np.concatenate(pts)) if pts else np.zeros(0)
+
+    def _stretch(self, lo: float, hi: float, dz: float, kinks: np.ndarray, fine: list[tuple[float, float]],
+                 steep: float = 1.0) -> Stretch:
+        n = int(np.ceil((hi - lo) / dz)) + 1
+        dz = (hi - lo) / (n - 1)
+        zg = lo + dz * np.arange(n)
+        y = self.offset(zg)
+        # An edge or a kink in (zg[j - 1], zg[j + 1]]: samples j - 1 .. j + 1 are not one smooth face.
+        edge = np.zeros(n, dtype=bool)
+        k = np.searchsorted(zg, kinks, side="left")  # zg[k - 1] < kink <= zg[k]
+        for j in np.concatenate([k - 1, k]):
+            if 0 <= j < n:
+                edge[j] = True
+        # A face steeper than ``steep`` across three samples is not resolved by them (a short ramp).
+        with np.errstate(invalid="ignore"):
+            edge[1:-1] |= ~(np.abs(y[2:] - y[:-2]) <= 2.0 * dz * steep)
+        # Where a finer stretch samples a fault, this one gives its plain samples only.
+        for a, b in fine:
+            edge[(zg >= a - dz) & (zg <= b + dz)] = True
+        return Stretch(float(lo), float(dz), np.where(np.isnan(y), -np.inf, y), edge)
+
+    def _sampled_face(self) -> SampledFace:
+        """The face over the faulted stretch sampled every ``R / GRID_PER_RADIUS``, more finely over a fault
+        whose shape turns faster (:meth:`Fault.feature_length`), and its exact points (edges: both limits)."""
         R = self.R
         dz = R / GRID_PER_RADIUS
         lo = min(f.span()[0] for _, f in self.faults) - 3.0 * R
         hi = max(f.span()[1] for _, f in self.faults) + 3.0 * R
-        n = int(np.ceil((hi - lo) / dz)) + 1
-        zg = lo + dz * np.arange(n)
-        y = self.offset(zg)
-        zc = np.array(sorted({float(z) for _, f in self.faults for z in (*f.breaks(), *f.span())}))
-        both = np.concatenate([zc, zc])
-        yc = np.concatenate([self.offset(zc, left=True), self.offset(zc)])
-        keep = np.isfinite(yc)
-        cz, cy = both[keep], yc[keep]
-        return zg, np.where(np.isnan(y), -np.inf, y), cz, cy
+        breaks = np.unique(np.array([b for _, f in self.faults for b in f.breaks()], dtype=float))
+        plan = [(lo, hi, dz, None)]
+        for i, f in self.faults:
+            fl = f.feature_length()
+            if fl is not None and fl / SAMPLES_PER_FEATURE < dz:
+                a, b = f.span()
+                plan.append((a, b, fl / SAMPLES_PER_FEATURE, (i, f)))
+        total = sum(int(np.ceil((b - a) / d)) + 1 for a, b, d, _ in plan)
+        if total > MAX_FACE_SAMPLES:
+            finest = min(plan[1:], key=lambda p: p[2], default=None)
+            if finest is None:
+                raise ParameterError(f"guide {self.side}: {hi - lo:.6g} m of faulted guide needs {total:,} face "
+                                     f"samples at R / {GRID_PER_RADIUS}; allowed at most {MAX_FACE_SAMPLES:,}")
+            i, f = finest[3]
+            raise f.resolution_error(i, MAX_FACE_SAMPLES, SAMPLES_PER_FEATURE)
+        fine = [(a, b) for a, b, _, _ in plan[1:]]
+        kinks = np.unique(np.array([k for _, f in self.faults for k in f.kinks()], dtype=float))
+        stretches = (self._stretch(lo, hi, dz, kinks, fine),
+                     *(self._stretch(a, b, d, kinks, [], np.inf) for a, b, d, _ in plan[1:]))
+        zc = self._exact_heights()
+        on = np.isin(zc, breaks)
+        pz = np.concatenate([zc, zc[on]])
+        side = np.concatenate([np.where(on, -1, 0), np.ones(int(on.sum()), dtype=int)])
+        py = np.concatenate([np.where(on, self.offset(zc, left=True), self.offset(zc)), self.offset(zc[on])])
+        order = np.lexsort((side, pz))
+        return SampledFace(stretches, pz[order], py[order], side[order].astype(np.int8))
 
-    def _grid_envelope(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Envelope at each query height directly: the best circle over the grid's face points within
-        R and the exact edge points (no interpolation, so the kinks at arc ends stay sharp).  The
-        slope is that circle's (envelope theorem)."""
-        zg, yy, cz, cy = self._table
+    def _grid_envelope(self, z: np.ndarray, within: tuple[float, float] | None = None
+                       ) -> tuple[np.ndarray, np.ndarray]:
+        """Envelope and contact offset from the sampled face (:mod:`hoist_mj.model.faults.envelope`): no
+        interpolation between query heights, so the kinks at arc ends stay sharp; the slope is the winning
+        circle's (envelope theorem).  Beyond the sampled stretch the face is on its base line (0 below,
+        ``final`` above)."""
         R = self.R
-        dz = zg[1] - zg[0]
-        K = int(np.ceil(R / dz))
-        # The grid runs 3 R past every fault: nearer its ends the face is on its base line.
-        y_out = np.where(z < 0.5 * (zg[0] + zg[-1]), 0.0, self.final).astype(float)
-        s_out = np.zeros(z.shape)
+        lo, hi = within if within is not None else (-np.inf, np.inf)
         flat = z.reshape(-1)
-        inside = np.nonzero((flat >= zg[0] + R) & (flat <= zg[-1] - R))[0]
-        y_flat, s_flat = y_out.reshape(-1), s_out.reshape(-1)
-        offs = np.arange(-K, K + 1)
-        for start in range(0, len(inside), 2048):
-            idx = inside[start:start + 2048]
-            zq = flat[idx]
-            rows = np.arange(len(idx))
-            j = np.rint((zq - zg[0]) / dz).astype(int)[:, None] + offs[None, :]
-            d = zq[:, None] - zg[j]
-            inr = np.abs(d) < R
-            cand = np.where(inr, yy[j] - R + np.sqrt(np.where(inr, R * R - d * d, 1.0)), -np.inf)
-            best = np.clip(np.argmax(cand, axis=1), 1, 2 * K - 1)
-            with np.errstate(invalid="ignore"):  # -inf where the face is missing
-                c0, c1, c2 = cand[rows, best - 1], cand[rows, best], cand[rows, best + 1]
-                # The contact point lies between samples: a parabola through the best three places it
-                # (on a flat face exactly under the centre, so the slope there is exactly zero).
-                curv = c0 - 2.0 * c1 + c2
-                jb = j[rows, best]
-                # ... unless the three straddle an edge (a face jump between samples: the corner decides).
-                smooth = np.abs(yy[jb + 1] - yy[jb - 1]) <= 2.0 * dz
-                ok = np.isfinite(c0) & np.isfinite(c2) & (curv < 0) & smooth
-                shift = np.where(ok, np.clip(0.5 * (c0 - c2) / np.where(ok, curv, -1.0), -0.5, 0.5), 0.0)
-                y_best = np.where(ok, c1 - 0.25 * (c0 - c2) * shift, c1)
-            dz_best = d[rows, best] - shift * dz
-            if len(cz):
-                dc = zq[:, None] - cz[None, :]
-                inc = np.abs(dc) < R
-                candc = np.where(inc, cy[None, :] - R + np.sqrt(np.where(inc, R * R - dc * dc, 1.0)), -np.inf)
-                bc = np.argmax(candc, axis=1)
-                yc = candc[rows, bc]
-                use_c = yc >= y_best
-                y_best = np.where(use_c, yc, y_best)
-                dz_best = np.where(use_c, dc[rows, bc], dz_best)
-            y_flat[idx] = y_best
-            s_flat[idx] = -dz_best / np.sqrt(np.clip(R * R - dz_best * dz_best, 1e-300, None))
-        return y_flat.reshape(z.shape), s_flat.reshape(z.shape)
+        y = np.full(flat.shape, -np.inf)
+        u = np.zeros(flat.shape)
+        if self._face is None:  # no faults, or faults with closed forms only: a face of flat pieces
+            face = self._flat_face()
+        else:
+            face = self._face
+        base = face.stretches[0] if face.stretches else None
+        if base is not None:
+            inside = (flat >= base.z0 + R) & (flat <= base.z1 - R)
+        else:
+            inside = np.zeros(flat.shape, dtype=bool)
+        if inside.any():
+            yi, ui = face.contact(flat[inside], R, within)
+            y[inside], u[inside] = yi, ui
+        out = ~inside
+        if out.any():
+            zo = flat[out]
+            mid = 0.5 * (base.z0 + base.z1) if base is not None else 0.0
+            level = np.where(zo < mid, 0.0, self.final)
+            whole = (zo - R > lo) & (zo + R < hi)
+            y[out] = np.where(whole, level, -np.inf)
+        return y.reshape(z.shape), u.reshape(z.shape)
+
+    def _flat_face(self) -> SampledFace:
+        """The sampled face of a profile that needs none for its own envelope (steps and gaps: closed forms),
+        for the envelope of one piece (built once, on first use)."""
+        if self.faults:
+            self._face = self._sampled_face()
+            return self._face
+        return SampledFace((), np.zeros(0), np.zeros(0), np.zeros(0, dtype=np.int8))
 
 
 @functools.lru_cache(maxsize=32)

@@ -124,6 +124,18 @@ class RandomIrregularity(Fault):
         """One disturbance per shortest wavelength along the stretch."""
         return max(1.0, (self.end - self.start) / self.wavelength_min)
 
+    def feature_length(self):
+        return self.wavelength_min / (2.0 * math.pi)
+
+    def resolution_error(self, index, max_samples, per_feature):
+        from hoist_mj.model.faults.base import label_of
+        span = self.end - self.start
+        need = per_feature * 2.0 * math.pi * span / max_samples
+        return value_error(f"{label_of(self, index)}: RandomIrregularity", "wavelength_min", self.wavelength_min,
+                           "m", f">= {need:.3g} m over its {span:g} m (the roller path is computed from "
+                           f"{per_feature} face samples per radian of the shortest wave, at most {max_samples:,} "
+                           "per guide), or a shorter stretch")
+
     def vertices(self, segment_length):
         return np.linspace(self.start, self.end, max(2, math.ceil((self.end - self.start) / segment_length) + 1))
 

@@ -107,7 +107,11 @@ class _CurvedOverLength(_OverLength):
 
     def vertices(self, segment_length):
         a, b = self.span()
-        return np.linspace(a, b, max(2, math.ceil(self.length / segment_length) + 1))
+        # At least 8 chords, so that a fault shorter than the chord length still shows its shape.
+        return np.linspace(a, b, max(9, math.ceil(self.length / segment_length) + 1))
+
+    def exact_points(self):
+        return (self.position + 0.5 * self.length,)  # the crest
 
 
 @dataclass(frozen=True)
@@ -127,6 +131,9 @@ class Bump(_CurvedOverLength):
         s = self._along(z)
         inside = (s > 0) & (s < 1)
         return np.where(inside, self.height * np.sin(np.pi * np.clip(s, 0, 1)) ** 2, 0.0)
+
+    def feature_length(self):
+        return self.length / (2.0 * math.pi)  # sin^2 = (1 - cos(2 pi s / length)) / 2
 
     def check_with(self, hoist) -> None:
         _limit_travel(self, "height", self.height, hoist)
@@ -201,6 +208,9 @@ class Bend(_CurvedOverLength):
         s = self._along(z)
         inside = (s > 0) & (s < 1)
         return np.where(inside, self.amplitude * np.sin(np.pi * np.clip(s, 0, 1)), 0.0)
+
+    def feature_length(self):
+        return self.length / math.pi
 
     def check_with(self, hoist) -> None:
         _limit_travel(self, "amplitude", self.amplitude, hoist)
