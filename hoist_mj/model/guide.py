@@ -14,6 +14,8 @@ kinds of fault there are is known only to :mod:`hoist_mj.model.faults`.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from hoist_mj.model.faults import Fault, GuideProfile, guide_profile, profiles
@@ -77,22 +79,44 @@ def shoe_excitation(t: np.ndarray, hoist: HoistParams, scenario: Scenario) -> tu
 
     Returns two arrays of shape ``(len(t), 4)`` in m and m/s.  Upper shoes
     (3, 4) reach a fault above the container first, the lower ones later.
+    At the control ticks (``t = k * control_period`` from 0) the roller paths come
+    from :func:`tick_envelope`, computed once per scenario.
     """
     t = np.atleast_1d(np.asarray(t, dtype=float))
     cycle = HoistCycle(scenario)
-    z_cm = cycle.height(t)
     speed = scenario.speed if cycle.constant else cycle.speed(t)
+    on_ticks = t.size <= scenario.n_ticks + 2 and np.array_equal(t, _tick_times(scenario)[:t.size])
+    if on_ticks:
+        y, slope = tick_envelope(hoist, scenario)
+        y, slope = y[:t.size], slope[:t.size]
+    else:
+        y, slope = _envelopes(cycle.height(t), hoist, scenario)
+    sign = shoe_side_signs()
+    return sign * y, sign * slope * np.reshape(speed, (-1, 1))
+
+
+def _tick_times(scenario: Scenario) -> np.ndarray:
+    return np.arange(scenario.n_ticks + 2) * scenario.control_period
+
+
+def _envelopes(z_cm: np.ndarray, hoist: HoistParams, scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """Each shoe's roller-centre envelope (m, into the roller) and its slope at centre heights ``z_cm``."""
     profs = guide_profiles(hoist, scenario)
-    x_r = np.zeros((t.size, 4))
-    xd_r = np.zeros((t.size, 4))
+    y, slope = np.zeros((z_cm.size, 4)), np.zeros((z_cm.size, 4))
     for i, (dz, side) in enumerate(zip(shoe_heights(hoist), SHOE_SIDES)):
-        if not profs[side].faults:
-            continue
-        y, slope = profs[side].envelope(z_cm + dz)
-        sign = SIDE_SIGN[side]
-        x_r[:, i] = sign * y
-        xd_r[:, i] = sign * slope * speed
-    return x_r, xd_r
+        if profs[side].faults:
+            y[:, i], slope[:, i] = profs[side].envelope(z_cm + dz)
+    return y, slope
+
+
+@functools.lru_cache(maxsize=4)
+def tick_envelope(hoist: HoistParams, scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """Each shoe's roller-centre envelope (m, into the roller) and its slope (m/m) at every control tick
+    ``k = 0 .. n_ticks + 1`` of the hoisting cycle: shapes ``(n_ticks + 2, 4)``, read-only.  Both plants and
+    the recording read these (a long irregular guide takes a second)."""
+    y, slope = _envelopes(HoistCycle(scenario).height(_tick_times(scenario)), hoist, scenario)
+    y.flags.writeable = slope.flags.writeable = False
+    return y, slope
 
 
 def fault_times(hoist: HoistParams, scenario: Scenario) -> np.ndarray:

@@ -54,6 +54,7 @@ from hoist_mj.model.guide import (
     guide_extent,
     guide_profiles,
     shoe_heights,
+    tick_envelope,
 )
 from hoist_mj.model.motion import HoistCycle
 from hoist_mj.model.params import Config
@@ -176,6 +177,27 @@ def face_pieces(prof: GuideProfile) -> tuple[Piece, ...]:
 
 
 @dataclass(frozen=True)
+class _PieceArrays:
+    """The pieces of one guide as arrays (``nan`` for an open end's corner)."""
+
+    lo: np.ndarray
+    hi: np.ndarray
+    flat: np.ndarray
+    lo_y: np.ndarray
+    lo_slope: np.ndarray
+    hi_y: np.ndarray
+    hi_slope: np.ndarray
+
+    @classmethod
+    def of(cls, pieces: tuple[Piece, ...]) -> _PieceArrays:
+        nan = (np.nan, np.nan)
+        return cls(np.array([p.lo for p in pieces]), np.array([p.hi for p in pieces]),
+                   np.array([p.flat for p in pieces], dtype=bool),
+                   *(np.array([(p.corner_lo or nan)[i] for p in pieces]) for i in (0, 1)),
+                   *(np.array([(p.corner_hi or nan)[i] for p in pieces]) for i in (0, 1)))
+
+
+@dataclass(frozen=True)
 class FaceLayout:
     """How each guide is built: fixed boxes (per side) or a window over its pieces, and the pool size."""
 
@@ -228,6 +250,7 @@ def fixed_geom(side: str, j: int) -> str:
 
 @dataclass
 class _Roller:
+    shoe: int      # 1..4
     side: str
     dz: float      # roller height relative to the centre of mass (m)
     first: int     # its first slot in the window's arrays
@@ -247,6 +270,12 @@ class _Poses:
     def at(self, i: int) -> tuple[np.ndarray, ...]:
         return self.pos[i], self.quat[i], self.size[i], self.rbound[i], self.aabb[i]
 
+    def same_size(self) -> np.ndarray:
+        """Per tick, whether every geom's size is the previous tick's (the first tick: False)."""
+        same = np.zeros(len(self.size), dtype=bool)
+        same[1:] = np.all(self.size[1:] == self.size[:-1], axis=(1, 2))
+        return same
+
 
 class GuideWindow:
     """Moves each roller's pool of boxes along its guide (see the module docstring)."""
@@ -264,7 +293,7 @@ class GuideWindow:
             if not layout.windowed[side]:
                 continue
             K = layout.slots[side]
-            self.rollers.append(_Roller(side, float(dz), len(ids), K))
+            self.rollers.append(_Roller(i, side, float(dz), len(ids), K))
             ids += [model.geom(window_geom(side, i, k)).id for k in range(K)]
         self.ids = np.array(ids, dtype=int)
         # The compiler marks a box built upright as sharing its body's orientation, and
@@ -273,12 +302,20 @@ class GuideWindow:
         contiguous = len(ids) > 0 and np.array_equal(self.ids, np.arange(ids[0], ids[0] + len(ids)))
         self._sel = slice(ids[0], ids[0] + len(ids)) if contiguous else self.ids
         self.dt = scenario.control_period
+        # Long enough for a tick's travel along the steepest roller path (a slope of 1 is a 45 degree
+        # climb: a step of the roller's radius) and the margin either way.
+        self.box_length = 2.0 * (math.sqrt(2.0) * HoistCycle(scenario).max_speed * self.dt + MARGIN)
         # The container's height at every tick node (the hoist drive tracks this law).
         self.z_nodes = HoistCycle(scenario).height(np.arange(scenario.n_ticks + 2) * self.dt)
         self._static = {side: self._static_boxes(side) for side in ("A", "B") if layout.windowed[side]}
+        self._pieces = {side: _PieceArrays.of(layout.pieces[side]) for side in ("A", "B") if layout.windowed[side]}
+        self._ticks = tick_envelope(hoist, scenario)
         self._chunk_k0 = -1
         self._chunk: _Poses | None = None
-        self._last_size: np.ndarray | None = None
+        self._same_size = np.zeros(0, dtype=bool)
+        self._last_tick: int | None = None
+        # The model's arrays, fetched once (each attribute access builds a new array view).
+        self._arrays = (model.geom_pos, model.geom_quat, model.geom_size, model.geom_rbound, model.geom_aabb)
 
     def __bool__(self) -> bool:
         return bool(self.rollers)
@@ -294,20 +331,29 @@ class GuideWindow:
             k0 = tick - tick % CHUNK_TICKS
             if k0 != self._chunk_k0:
                 self._chunk = self._poses(k0, min(k0 + CHUNK_TICKS, len(self.z_nodes) - 1))
+                self._same_size = self._chunk.same_size()
                 self._chunk_k0 = k0
-            self._write(*self._chunk.at(tick - k0))
+                self._last_tick = None
+            i = tick - k0
+            c = self._chunk
+            sel, arrays = self._sel, self._arrays
+            arrays[0][sel] = c.pos[i]
+            arrays[1][sel] = c.quat[i]
+            if not (self._last_tick == tick - 1 and self._same_size[i]):
+                arrays[2][sel], arrays[3][sel], arrays[4][sel, 3:] = c.size[i], c.rbound[i], c.aabb[i]
+            self._last_tick = tick
         else:
-            self._write(*self._poses_at(np.array([z_cm]), np.array([z_cm])).at(0))
+            self._write(*self._poses_at(np.array([z_cm]), np.array([z_cm])).at(0), True)
+            self._last_tick = None
 
-    def _write(self, pos, quat, size, rbound, aabb) -> None:
-        m, sel = self.model, self._sel
-        m.geom_pos[sel] = pos
-        m.geom_quat[sel] = quat
-        if self._last_size is None or not np.array_equal(size, self._last_size):
-            m.geom_size[sel] = size
-            m.geom_rbound[sel] = rbound
-            m.geom_aabb[sel, 3:] = aabb
-            self._last_size = size.copy()
+    def _write(self, pos, quat, size, rbound, aabb, sizes: bool) -> None:
+        sel, (g_pos, g_quat, g_size, g_rbound, g_aabb) = self._sel, self._arrays
+        g_pos[sel] = pos
+        g_quat[sel] = quat
+        if sizes:
+            g_size[sel] = size
+            g_rbound[sel] = rbound
+            g_aabb[sel, 3:] = aabb
 
     def poses_at_tick(self, tick: int) -> _Poses:
         """Window box poses (one row per slot) for control tick ``tick``."""
@@ -331,60 +377,93 @@ class GuideWindow:
 
     def _poses(self, k0: int, k1: int) -> _Poses:
         """Window geom poses for ticks ``k0`` to ``k1 - 1``."""
-        return self._poses_at(self.z_nodes[k0:k1], self.z_nodes[k0 + 1:k1 + 1])
+        return self._poses_at(self.z_nodes[k0:k1], self.z_nodes[k0 + 1:k1 + 1], k0)
 
-    def _poses_at(self, zc_s: np.ndarray, zc_e: np.ndarray) -> _Poses:
-        """Window geom poses for ticks whose container centre runs from ``zc_s`` to ``zc_e`` (m)."""
+    def _poses_at(self, zc_s: np.ndarray, zc_e: np.ndarray, k0: int | None = None) -> _Poses:
+        """Window box poses for ticks whose container centre runs from ``zc_s`` to ``zc_e`` (m); ``k0``: the
+        first is control tick ``k0`` of the run (its roller paths are known), else heights off the cycle."""
         T, G = len(zc_s), len(self.ids)
         R = self.R
         pos = np.tile(_PARK, (T, G, 1))
         quat = np.zeros((T, G, 4))
         quat[:, :, 0] = 1.0
         size = np.full((T, G, 3), 0.5 * R)
-        used = np.zeros((T, G), dtype=bool)
         for r in self.rollers:
-            pieces = self.layout.pieces[r.side]
-            lo = np.array([p.lo for p in pieces])
-            hi = np.array([p.hi for p in pieces])
+            pc = self._pieces[r.side]
             zs, ze = zc_s + r.dz, zc_e + r.dz
             path_lo = np.minimum(zs, ze) - R - MARGIN
             path_hi = np.maximum(zs, ze) + R + MARGIN
-            near = np.nonzero((lo < path_hi.max()) & (hi > path_lo.min()))[0]
-            st_pos, st_quat, st_size = self._static[r.side]
+            near = np.nonzero((pc.lo < path_hi.max()) & (pc.hi > path_lo.min()))[0]
+            # Every (tick, piece) pair in reach.
+            ticks, js = [], []
             for j in near:
-                ticks = np.nonzero((lo[j] < path_hi) & (hi[j] > path_lo))[0]
-                if not len(ticks):
-                    continue
-                box = r.first + j % r.slots
-                if used[ticks, box].any():
-                    raise RuntimeError(f"guide window: more than {r.slots} pieces of guide {r.side} within reach "
-                                       f"of a roller")
-                used[ticks, box] = True
-                p = pieces[j]
-                if p.flat:
-                    pos[ticks, box], quat[ticks, box], size[ticks, box] = st_pos[j], st_quat[j], st_size[j]
-                    continue
-                ok, bp, bq, bs = self._curved(r.side, p, zs[ticks], ze[ticks])
-                t = ticks[ok]
-                pos[t, box], quat[t, box], size[t, box] = bp[ok], bq[ok], bs[ok]
+                t = np.nonzero((pc.lo[j] < path_hi) & (pc.hi[j] > path_lo))[0]
+                ticks.append(t)
+                js.append(np.full(len(t), j))
+            if not ticks:
+                continue
+            t, j = np.concatenate(ticks), np.concatenate(js)
+            slot = r.first + j % r.slots
+            if len(np.unique(t * G + slot)) < len(t):
+                raise RuntimeError(f"guide window: more than {r.slots} pieces of guide {r.side} within reach "
+                                   "of a roller")
+            flat = pc.flat[j]
+            st_pos, st_quat, st_size = self._static[r.side]
+            tf, jf, sf = t[flat], j[flat], slot[flat]
+            pos[tf, sf], quat[tf, sf], size[tf, sf] = st_pos[jf], st_quat[jf], st_size[jf]
+            tc, jc, sc = t[~flat], j[~flat], slot[~flat]
+            if len(tc):
+                nodes = None if k0 is None else k0 + tc
+                ok, bp, bq, bs = self._curved(r.side, pc, jc, zs[tc], ze[tc], nodes, r.shoe - 1)
+                pos[tc[ok], sc[ok]], quat[tc[ok], sc[ok]], size[tc[ok], sc[ok]] = bp[ok], bq[ok], bs[ok]
         rbound = np.linalg.norm(size, axis=2)
         aabb = size
         return _Poses(pos, quat, size, rbound, aabb)
 
-    def _curved(self, side: str, p: Piece, zs: np.ndarray, ze: np.ndarray):
-        """Per tick (roller centre from ``zs`` to ``ze``, m): whether piece ``p`` gets a box, and its pose:
-        the face one radius off the secant of the piece's envelope (a tangent with one node in reach), or
-        through the piece's corner where the roller's contact is on it."""
+    def _node_contact(self, side: str, roller: int | None, z: np.ndarray, node: np.ndarray | None,
+                      lo: np.ndarray, hi: np.ndarray, n_pieces: int, j: np.ndarray):
+        """The envelope of piece ``j`` (bounds ``lo``, ``hi``) and the contact offset (m) at roller-centre
+        heights ``z``: at a tick node far from every edge the whole face's (one piece within reach, from
+        :func:`hoist_mj.model.guide.tick_envelope`), else the piece's own, each (node, piece) once."""
+        y, u = np.full(len(z), -np.inf), np.zeros(len(z))
         R = self.R
-        prof = self.profiles[side]
+        # Whole: the piece holds every face point within R of the node (the whole face's envelope is the
+        # piece's); apart: it holds none (no contact); else it meets another piece within R: its own.
+        whole = (lo <= z - R) & (z + R <= hi)
+        apart = (hi <= z - R) | (z + R <= lo)
+        near = ~whole & ~apart
+        if node is None:
+            near |= whole
+        else:
+            y_t, s_t = self._ticks
+            s = s_t[node[whole], roller]
+            y[whole] = y_t[node[whole], roller]
+            u[whole] = R * s / np.sqrt(1.0 + s * s)
+        if near.any():
+            key = (node[near] if node is not None else np.arange(int(near.sum()))) * n_pieces + j[near]
+            _, first, back = np.unique(key, return_index=True, return_inverse=True)
+            zz = z[near][first]
+            yy, uu = self.profiles[side].contact(zz, within=(lo[near][first], hi[near][first]))
+            y[near], u[near] = yy[back], uu[back]
+        return y, u
+
+    def _curved(self, side: str, pc: _PieceArrays, j: np.ndarray, zs: np.ndarray, ze: np.ndarray,
+                node: np.ndarray | None, roller: int | None):
+        """Per (tick, curved piece ``j``) pair, roller centre from ``zs`` to ``ze`` (m): whether the piece
+        gets a box, and its pose: the face one radius off the secant of the piece's envelope (a tangent with
+        one node in reach), or through the piece's corner where the roller's contact is on it."""
+        R = self.R
         n = len(zs)
-        y, u = prof.contact(np.concatenate([zs, ze]), within=(p.lo, p.hi))
+        lo, hi = pc.lo[j], pc.hi[j]
+        y, u = self._node_contact(side, roller, np.concatenate([zs, ze]), np.concatenate([node, node + 1]),
+                                  np.concatenate([lo, lo]), np.concatenate([hi, hi]), len(pc.lo),
+                                  np.concatenate([j, j]))
         ys, ye, us, ue = y[:n], y[n:], u[:n], u[n:]
         in_s, in_e = np.isfinite(ys), np.isfinite(ye)
         ys, ye = np.where(in_s, ys, 0.0), np.where(in_e, ye, 0.0)  # -inf: no face of the piece within R
         foot_s, foot_e = zs + us, ze + ue
-        at_lo = np.isfinite(p.lo) & ((in_s & (foot_s <= p.lo + _AT_EDGE)) | (in_e & (foot_e <= p.lo + _AT_EDGE)))
-        at_hi = np.isfinite(p.hi) & ((in_s & (foot_s >= p.hi - _AT_EDGE)) | (in_e & (foot_e >= p.hi - _AT_EDGE)))
+        at_lo = np.isfinite(lo) & ((in_s & (foot_s <= lo + _AT_EDGE)) | (in_e & (foot_e <= lo + _AT_EDGE)))
+        at_hi = np.isfinite(hi) & ((in_s & (foot_s >= hi - _AT_EDGE)) | (in_e & (foot_e >= hi - _AT_EDGE)))
         both = in_s & in_e
         travel = np.hypot(ze - zs, np.where(both, ye - ys, 0.0))
         # The face segment of each box, (z0, y0) to (z1, y1), in (height, offset into the roller).
@@ -398,30 +477,29 @@ class GuideWindow:
         tz, ty = dz / norm, dy / norm
         nz, ny = -ty, tz  # normal towards the roller
         fz, fy = za - R * nz, ya + R - R * ny  # foot of the first node's centre on the box face
-        back = np.where(secant, MARGIN, np.abs(ze - zs) + MARGIN)  # a tangent: either way from its node
-        ahead = np.where(secant, travel + MARGIN, back)
-        z0, y0 = fz - back * tz, fy - back * ty
-        z1, y1 = fz + ahead * tz, fy + ahead * ty
+        # One length for every box of the run (its size then changes only where a box is cut at an edge,
+        # and a tick writes poses only), centred on the tick's path: the secant's middle, or the node.
+        half = 0.5 * self.box_length
+        mid = np.where(secant, 0.5 * travel, 0.0)
+        z0, y0 = fz + (mid - half) * tz, fy + (mid - half) * ty
+        z1, y1 = fz + (mid + half) * tz, fy + (mid + half) * ty
         # Over a corner: the box through it along the face there, into the piece.
-        for hit, c, direction in ((at_lo & ~at_hi, p.corner_lo, 1.0), (at_hi, p.corner_hi, -1.0)):
-            if c is None or not hit.any():
+        for hit, zc, yc, slope, direction in ((at_lo & ~at_hi, lo, pc.lo_y[j], pc.lo_slope[j], 1.0),
+                                              (at_hi, hi, pc.hi_y[j], pc.hi_slope[j], -1.0)):
+            if not hit.any():
                 continue
-            zc = p.lo if direction > 0 else p.hi
-            yc, slope = c
-            cz, cy = direction / math.hypot(1.0, slope), direction * slope / math.hypot(1.0, slope)
-            length = travel[hit] + 2.0 * MARGIN
-            z0[hit], y0[hit] = zc, yc
-            z1[hit], y1[hit] = zc + length * cz, yc + length * cy
+            k = 1.0 / np.hypot(1.0, slope[hit])
+            cz, cy = direction * k, direction * slope[hit] * k
+            z0[hit], y0[hit] = zc[hit], yc[hit]
+            z1[hit], y1[hit] = zc[hit] + self.box_length * cz, yc[hit] + self.box_length * cy
         # Cut at the piece's edges (a box that runs past an edge would carry the roller over it).
-        keep = (in_s | in_e) & (np.maximum(z0, z1) > p.lo) & (np.minimum(z0, z1) < p.hi)
-        for lim, below in ((p.lo, True), (p.hi, False)):
-            if not math.isfinite(lim):
-                continue
+        keep = (in_s | in_e) & (np.maximum(z0, z1) > lo) & (np.minimum(z0, z1) < hi)
+        for lim, below in ((lo, True), (hi, False)):
             for za_, ya_, zb_, yb_ in ((z0, y0, z1, y1), (z1, y1, z0, y0)):
-                bad = ((za_ < lim) if below else (za_ > lim)) & keep & (zb_ != za_)
-                w = (lim - za_[bad]) / (zb_[bad] - za_[bad])
+                bad = ((za_ < lim) if below else (za_ > lim)) & keep & (zb_ != za_) & np.isfinite(lim)
+                w = (lim[bad] - za_[bad]) / (zb_[bad] - za_[bad])
                 ya_[bad] = ya_[bad] + w * (yb_[bad] - ya_[bad])
-                za_[bad] = lim
+                za_[bad] = lim[bad]
         # The box's face runs up the shaft (its normal then points to the roller).
         order = z1 < z0
         z0, z1 = np.where(order, z1, z0), np.where(order, z0, z1)

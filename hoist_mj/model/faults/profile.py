@@ -71,12 +71,11 @@ class GuideProfile:
         """Roller-centre displacement into the roller (m) and its slope along the shaft (m/m) at heights ``z``.
 
         ``within = (lo, hi)``: the envelope of one piece of the face alone (:meth:`pieces`; ``-inf``
-        where none of it lies within a roller radius).
+        where none of it lies within a roller radius); ``lo`` and ``hi`` may be arrays, one per height.
         """
         z = np.asarray(z, dtype=float)
-        if not self.faults:
-            if within is None or (within[0] == -np.inf and within[1] == np.inf):
-                return np.zeros_like(z), np.zeros_like(z)
+        if not self.faults and within is None:
+            return np.zeros_like(z), np.zeros_like(z)
         elif self.exact and within is None:
             if len(self.faults) == 1:  # the common case, bit for bit the fault's own closed form
                 return self.faults[0][1].exact_envelope(z, self.R)
@@ -220,7 +219,7 @@ class GuideProfile:
         # Where a finer stretch samples a fault, this one gives its plain samples only.
         for a, b in fine:
             edge[(zg >= a - dz) & (zg <= b + dz)] = True
-        return Stretch(float(lo), float(dz), np.where(np.isnan(y), -np.inf, y), edge)
+        return Stretch(float(lo), float(dz), np.where(np.isnan(y), -np.inf, y), edge, self.R)
 
     def _sampled_face(self) -> SampledFace:
         """The face over the faulted stretch sampled every ``R / GRID_PER_RADIUS``, more finely over a fault
@@ -263,8 +262,10 @@ class GuideProfile:
         circle's (envelope theorem).  Beyond the sampled stretch the face is on its base line (0 below,
         ``final`` above)."""
         R = self.R
-        lo, hi = within if within is not None else (-np.inf, np.inf)
         flat = z.reshape(-1)
+        lo, hi = within if within is not None else (-np.inf, np.inf)
+        lo = np.broadcast_to(np.asarray(lo, float).reshape(-1) if np.ndim(lo) else np.asarray(lo, float), flat.shape)
+        hi = np.broadcast_to(np.asarray(hi, float).reshape(-1) if np.ndim(hi) else np.asarray(hi, float), flat.shape)
         y = np.full(flat.shape, -np.inf)
         u = np.zeros(flat.shape)
         if self._face is None:  # no faults, or faults with closed forms only: a face of flat pieces
@@ -277,14 +278,14 @@ class GuideProfile:
         else:
             inside = np.zeros(flat.shape, dtype=bool)
         if inside.any():
-            yi, ui = face.contact(flat[inside], R, within)
+            yi, ui = face.contact(flat[inside], R, (lo[inside], hi[inside]))
             y[inside], u[inside] = yi, ui
         out = ~inside
         if out.any():
             zo = flat[out]
             mid = 0.5 * (base.z0 + base.z1) if base is not None else 0.0
             level = np.where(zo < mid, 0.0, self.final)
-            whole = (zo - R > lo) & (zo + R < hi)
+            whole = (zo - R > lo[out]) & (zo + R < hi[out])
             y[out] = np.where(whole, level, -np.inf)
         return y.reshape(z.shape), u.reshape(z.shape)
 
