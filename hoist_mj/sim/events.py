@@ -34,6 +34,8 @@ class Events:
     end_stop_times_s            s      first time each shoe of ``end_stop_hits`` reached its stop
     energy_runaway_time_s       s      first time the energy crossed the runaway line (``None``: never)
     max_lateral_energy_time_s   s      time of ``max_lateral_energy_j``
+    face_unresolved             -      faults whose roller path the guide faces follow too coarsely
+                                       (prototype: ``hoist_mj.sim.guide_faces.unresolved_faults``)
     ==========================  =====  ============================================================
 
     On the analytic model the bilateral roller spring never leaves its guide:
@@ -52,6 +54,7 @@ class Events:
     end_stop_times_s: tuple[float, ...] = ()
     energy_runaway_time_s: float | None = None
     max_lateral_energy_time_s: float | None = None
+    face_unresolved: tuple[str, ...] = ()
 
     @property
     def contact_lost(self) -> bool:
@@ -72,6 +75,7 @@ class Events:
             "max_lateral_energy_j": self.max_lateral_energy_j,
             "max_lateral_energy_time_s": self.max_lateral_energy_time_s,
             "fault_energy_scale_j": self.fault_energy_scale_j,
+            "face_unresolved": list(self.face_unresolved),
         }
 
     @classmethod
@@ -96,7 +100,8 @@ class Events:
                    max_lateral_energy_j=num("max_lateral_energy_j"), fault_energy_scale_j=num("fault_energy_scale_j"),
                    end_stop_times_s=tuple(float(t) for t in d.get("end_stop_times_s", ())),
                    energy_runaway_time_s=opt("energy_runaway_time_s"),
-                   max_lateral_energy_time_s=opt("max_lateral_energy_time_s"))
+                   max_lateral_energy_time_s=opt("max_lateral_energy_time_s"),
+                   face_unresolved=tuple(str(w) for w in d.get("face_unresolved", ())))
 
     def warnings(self) -> list[str]:
         """One line per event a user must hear about: each names the event, the shoe and the time.
@@ -106,7 +111,7 @@ class Events:
         crossed the line, its peak).  Rim bounces (``brief_losses``) are
         expected at the fault on the prototype and are not warned about.
         The text before the first ``:`` is the event's name (``contact lost``,
-        ``end stop hit``, ``energy runaway``).
+        ``end stop hit``, ``energy runaway``, ``guide face unresolved``).
         """
         out = []
         for shoe in SHOES:
@@ -133,11 +138,13 @@ class Events:
                     if self.max_lateral_energy_time_s is not None else f", peak {self.max_lateral_energy_j:.4g} J")
             out.append(f"{EVENT_RUNAWAY}: lateral energy passed {RUNAWAY_ENERGY_FACTOR:g} x the "
                        f"{self.fault_energy_scale_j:.4g} J the fault can inject{when}{peak} (all shoes)")
+        out += [f"{EVENT_FACE}: {w}" for w in self.face_unresolved]
         return out
 
 
 #: Event names, as the first word(s) of each :meth:`Events.warnings` line.
 EVENT_CONTACT_LOST, EVENT_END_STOP, EVENT_RUNAWAY = "contact lost", "end stop hit", "energy runaway"
+EVENT_FACE = "guide face unresolved"
 
 
 def event_names(warnings: list[str]) -> list[str]:

@@ -41,6 +41,7 @@ R = 0.15 m); :func:`unresolved_faults` says where that is large against the faul
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -48,6 +49,7 @@ import mujoco
 import numpy as np
 
 from hoist_mj.model.faults import Chords, GuideProfile
+from hoist_mj.model.faults.profile import piece_middles
 from hoist_mj.model.guide import (
     SHOE_SIDES,
     SIDE_SIGN,
@@ -158,22 +160,23 @@ class Piece:
 
 def face_pieces(prof: GuideProfile) -> tuple[Piece, ...]:
     """The pieces of a guide face (:meth:`GuideProfile.pieces`) with what the window needs of each."""
-    out = []
-    for lo, hi in prof.pieces():
-        flat = prof.is_flat(lo, hi)
-        mid = 0.5 * (lo + hi) if math.isfinite(lo) and math.isfinite(hi) else (
-            hi - 1.0 if math.isfinite(hi) else lo + 1.0 if math.isfinite(lo) else 0.0)
-        level = float(prof.offset(np.array([mid]))[0])
-        eps = 1e-6 if not (math.isfinite(lo) and math.isfinite(hi)) else min(1e-6, 0.25 * (hi - lo))
-        c_lo = c_hi = None
-        if math.isfinite(lo):
-            y = float(prof.offset(np.array([lo]))[0])
-            c_lo = (y, 0.0 if flat else (float(prof.offset(np.array([lo + eps]))[0]) - y) / eps)
-        if math.isfinite(hi):
-            y = float(prof.offset(np.array([hi]), left=True)[0])
-            c_hi = (y, 0.0 if flat else (y - float(prof.offset(np.array([hi - eps]))[0])) / eps)
-        out.append(Piece(float(lo), float(hi), flat, level, c_lo, c_hi))
-    return tuple(out)
+    bounds = prof.pieces()
+    if not bounds:
+        return ()
+    lo, hi = np.array([b[0] for b in bounds]), np.array([b[1] for b in bounds])
+    flat = np.array([prof.is_flat(a, b) for a, b in bounds], dtype=bool)
+    fin_lo, fin_hi = np.isfinite(lo), np.isfinite(hi)
+    eps = np.where(fin_lo & fin_hi, np.minimum(1e-6, 0.25 * (hi - lo)), 1e-6)
+    zl, zh = np.where(fin_lo, lo, 0.0), np.where(fin_hi, hi, 0.0)
+    # One-sided values and slopes of the face at each end, from inside the piece.
+    right = prof.offset(np.concatenate([piece_middles(lo, hi), zl, zl + eps, zh - eps]))
+    level, y_lo, y_lo2, y_hi1 = np.split(right, 4)
+    y_hi = prof.offset(zh, left=True)
+    s_lo = np.where(flat, 0.0, (y_lo2 - y_lo) / eps)
+    s_hi = np.where(flat, 0.0, (y_hi - y_hi1) / eps)
+    return tuple(Piece(float(lo[k]), float(hi[k]), bool(flat[k]), float(level[k]),
+                       (float(y_lo[k]), float(s_lo[k])) if fin_lo[k] else None,
+                       (float(y_hi[k]), float(s_hi[k])) if fin_hi[k] else None) for k in range(len(bounds)))
 
 
 @dataclass(frozen=True)
@@ -211,6 +214,11 @@ class FaceLayout:
 
 def face_layout(config: Config) -> FaceLayout:
     """The faces of both guides for ``config``: fixed boxes where every piece is flat and there are few."""
+    return _face_layout(config, MAX_FIXED_CHORDS)
+
+
+@functools.lru_cache(maxsize=8)
+def _face_layout(config: Config, max_fixed: int) -> FaceLayout:
     hoist, _, scenario = config
     R = hoist.roller_radius
     z_lo, z_hi = guide_extent(config)
@@ -222,7 +230,7 @@ def face_layout(config: Config) -> FaceLayout:
         prof = profs[side]
         curved = any(not f.piecewise_flat for _, f in prof.faults)
         fixed = None if curved else face_boxes(prof.chords(z_lo, z_hi, DRAW_SEGMENT), side, 0.5 * hoist.guide_span, R)
-        windowed[side] = fixed is None or len(fixed) > MAX_FIXED_CHORDS
+        windowed[side] = fixed is None or len(fixed) > max_fixed
         boxes[side] = fixed
         pieces[side] = face_pieces(prof) if windowed[side] else ()
         slots[side] = _pool_size(pieces[side], reach) if windowed[side] else 0
@@ -507,3 +515,88 @@ class GuideWindow:
         keep &= z1 > z0
         pos, quat, size = tilted_boxes(z0, y0, z1, y1, side, self.half_span, R)
         return keep, pos, quat, size
+
+
+#: Largest error of the prototype's roller path, as a share of the fault's own (its area under the path,
+#: which sets the push the shoes get), that :func:`unresolved_faults` lets pass.  Measured at 9 m/s and
+#: 1 ms: a 0.5 mm x 20 mm bump's path area is 11 % short and its first-impact peak 11 % low against a
+#: 0.25 ms tick; a 5 mm x 20 mm bump: 0.7 % and 4.5 %.
+RESOLUTION_TOLERANCE = 0.05
+
+
+def unresolved_faults(config: Config, tolerance: float = RESOLUTION_TOLERANCE) -> list[str]:
+    """One line per curved fault whose roller path the prototype's guide faces cannot follow closely.
+
+    The window's boxes put each roller's centre on the envelope at every tick node and straight between
+    nodes.  Where the envelope bends within a tick's travel the straight path departs from it; this
+    compares the area under the two paths over the fault (the push a shoe gets) and reports a fault
+    whose area is off by more than ``tolerance`` of its own.  The analytic model samples the same path
+    once per tick, so both models are coarse there, and a shorter ``control_period`` resolves it (the
+    error falls with its square).  Edges (a step's riser, a gap's rims) are exact and not counted;
+    faces of flat pieces only are never a window.
+    """
+    hoist, _, scenario = config
+    layout = None
+    R = hoist.roller_radius
+    profs = guide_profiles(hoist, scenario)
+    dt = scenario.control_period
+    z_cm = HoistCycle(scenario).height(np.arange(scenario.n_ticks + 2) * dt)
+    y_t, _ = tick_envelope(hoist, scenario)
+    out = []
+    for side in ("A", "B"):
+        prof = profs[side]
+        curved = [(k, (i, f)) for k, (i, f) in enumerate(prof.faults) if not f.piecewise_flat]
+        if not curved:
+            continue
+        if layout is None:
+            layout = face_layout(config)
+        if not layout.windowed[side]:
+            continue
+        edges = prof.edges()
+        extents = prof.extents()
+        v = HoistCycle(scenario).max_speed
+        for k, (i, f) in curved:
+            fl, peak = f.feature_length(), f.peak_offset()
+            if fl is not None and peak is not None and peak * R / fl ** 2 < 0.5 \
+                    and (v * dt / fl) ** 2 / 12.0 < 0.2 * tolerance:
+                # Gentle against the roller (its path is the face's, curvature ~ peak / fl^2 << 1 / R) and long
+                # against a tick (the straight path's area error ~ (travel / fl)^2 / 12): resolved.
+                continue
+            z0, z1 = extents[k]
+            base = float(prof.envelope(np.array([z0]))[0][0])
+            worst, travel = 0.0, 0.0
+            for shoe, (dz, s) in enumerate(zip(shoe_heights(hoist), SHOE_SIDES)):
+                if s != side:
+                    continue
+                zn = z_cm + dz
+                ticks = np.nonzero((zn[1:] > z0) & (zn[:-1] < z1))[0]
+                zs, ze = zn[ticks], zn[ticks + 1]
+                if len(edges) and len(ticks):
+                    j = np.searchsorted(edges, zs)
+                    gap = np.minimum(np.abs(zs - edges[np.clip(j - 1, 0, len(edges) - 1)]),
+                                     np.abs(zs - edges[np.clip(j, 0, len(edges) - 1)]))
+                    keep = gap > R + np.abs(ze - zs)
+                    ticks, zs, ze = ticks[keep], zs[keep], ze[keep]
+                if not len(ticks):
+                    continue
+                # The exact path's area over each tick by Simpson's rule on its two halves; the built one's
+                # (straight between the nodes) by the trapezoid.
+                q = np.linspace(0.0, 1.0, 5)[1:-1]
+                yq, _ = prof.envelope(zs[:, None] + q[None, :] * (ze - zs)[:, None])
+                ys, ye = y_t[ticks, shoe] - base, y_t[ticks + 1, shoe] - base
+                yq = yq - base
+                exact = (ys + 4.0 * yq[:, 0] + 2.0 * yq[:, 1] + 4.0 * yq[:, 2] + ye) / 12.0 * (ze - zs)
+                built = 0.5 * (ys + ye) * (ze - zs)
+                own = float(np.sum(np.abs(exact)))
+                if own > 0.0:
+                    share = abs(float(np.sum(exact - built))) / own
+                    if share > worst:
+                        worst, travel = share, float(np.max(ze - zs))
+            if worst <= tolerance:
+                continue
+            finer = dt * math.sqrt(tolerance / worst)
+            out.append(f"faults[{i}] ({f.kind}) on guide {side}: between control ticks ({travel * 1e3:.3g} mm of "
+                       f"travel each) the prototype's roller path is straight, and its area over the fault is "
+                       f"{100 * worst:.0f} % off the exact path's; the analytic model samples the path the same "
+                       f"way: control_period <= {finer:.2g} s resolves it to {100 * tolerance:g} %")
+    return out

@@ -11,6 +11,7 @@ the pitch hinge.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import mujoco
@@ -22,7 +23,7 @@ from hoist_mj.model.motion import HoistCycle
 from hoist_mj.model.params import Config
 from hoist_mj.sim.contact import SHOES
 from hoist_mj.sim.events import Events, detect_events
-from hoist_mj.sim.guide_faces import GuideWindow, face_layout
+from hoist_mj.sim.guide_faces import GuideWindow, face_layout, unresolved_faults
 from hoist_mj.sim.plant import SIGNAL_UNITS, PlantReadings, open_loop
 from hoist_mj.sim.prototype_model import build_spec, contact_stiffness_from
 from hoist_mj.sim.signals import SimResult
@@ -97,6 +98,8 @@ class Prototype:
         self.model = self.spec.compile()
         # Curved or long guides are a window of boxes that follows each roller (guide_faces).
         self.guide_window = GuideWindow(self.model, config, face_layout(config)) or None
+        # Where those faces cannot follow a fault's roller path closely, runs say so (a warning).
+        self.face_unresolved = tuple(unresolved_faults(config))
         # A hoisting cycle other than constant speed: the drive tracks the position-time law.
         cycle = HoistCycle(scenario)
         self._cycle = None if cycle.constant else cycle
@@ -255,8 +258,9 @@ class Prototype:
                 for i in range(int(mujoco.mjtWarning.mjNWARNING)) if self.data.warning[i].number}
 
     def events(self, signals: dict) -> Events:
-        """Contact losses, end-stop hits and energy runaway of a run with these recorded signals."""
-        return detect_events(signals, self.config)
+        """Contact losses, end-stop hits and energy runaway of a run with these recorded signals, and the
+        faults its guide faces follow too coarsely (``guide_faces.unresolved_faults``)."""
+        return dataclasses.replace(detect_events(signals, self.config), face_unresolved=self.face_unresolved)
 
 
 # --------------------------------------------------------------- simulate

@@ -93,6 +93,10 @@ class Fault:
         ``L``: ``L / (2 pi)``), or ``None`` for a face of straight pieces: how finely it must be sampled."""
         return None
 
+    def peak_offset(self) -> float | None:
+        """Largest |offset| (m) of the face this fault alone makes, or ``None`` if only the face knows it."""
+        return None
+
     def resolution_error(self, index: int | None, max_samples: int, per_feature: int) -> ParameterError:
         """The refusal of a fault whose face needs more than ``max_samples`` samples (``per_feature`` per
         :meth:`feature_length`)."""

@@ -21,6 +21,7 @@ import numpy as np
 from hoist_mj.errors import ParameterError
 from hoist_mj.model.faults.base import Fault, label_of
 from hoist_mj.model.faults.envelope import SampledFace, Stretch, slope_of
+from hoist_mj.model.fields import value_error
 
 #: Envelope grid points per roller radius (error <= dz^2 / (8 R) = 0.5 um at R = 0.15 m).
 GRID_PER_RADIUS = 200
@@ -106,17 +107,11 @@ class GuideProfile:
 
     def pieces(self) -> list[tuple[float, float]]:
         """The face as pieces between its edges, ``(lo, hi)`` in m (open ends: +-inf), none over a missing face."""
-        e = self.edges()
-        bounds = np.concatenate([[-np.inf], e, [np.inf]])
-        out = []
-        for a, b in zip(bounds[:-1], bounds[1:]):
-            if np.isfinite(a) and np.isfinite(b):
-                mid = 0.5 * (a + b)
-            else:
-                mid = (b - 1.0) if np.isfinite(b) else (a + 1.0) if np.isfinite(a) else 0.0
-            if not np.isnan(self.offset(np.array([mid]))[0]):
-                out.append((float(a), float(b)))
-        return out
+        bounds = np.concatenate([[-np.inf], self.edges(), [np.inf]])
+        a, b = bounds[:-1], bounds[1:]
+        mid = piece_middles(a, b)
+        there = ~np.isnan(self.offset(mid))
+        return [(float(x), float(y)) for x, y, ok in zip(a, b, there) if ok]
 
     def is_flat(self, lo: float, hi: float) -> bool:
         """True when the face is one constant offset between ``lo`` and ``hi`` (m): no curved fault there."""
@@ -235,14 +230,24 @@ class GuideProfile:
             if fl is not None and fl / SAMPLES_PER_FEATURE < dz:
                 a, b = f.span()
                 plan.append((a, b, fl / SAMPLES_PER_FEATURE, (i, f)))
-        total = sum(int(np.ceil((b - a) / d)) + 1 for a, b, d, _ in plan)
-        if total > MAX_FACE_SAMPLES:
-            finest = min(plan[1:], key=lambda p: p[2], default=None)
-            if finest is None:
-                raise ParameterError(f"guide {self.side}: {hi - lo:.6g} m of faulted guide needs {total:,} face "
-                                     f"samples at R / {GRID_PER_RADIUS}; allowed at most {MAX_FACE_SAMPLES:,}")
-            i, f = finest[3]
-            raise f.resolution_error(i, MAX_FACE_SAMPLES, SAMPLES_PER_FEATURE)
+        base = int(np.ceil((hi - lo) / dz)) + 1
+        if base > MAX_FACE_SAMPLES:
+            (_, i0, f0), (_, i1, f1) = (min((f.span()[0], i, f) for i, f in self.faults),
+                                        max((f.span()[1], i, f) for i, f in self.faults))
+            limit = (MAX_FACE_SAMPLES - 1) * dz - 6 * R
+            why = (f"the roller path is computed from face samples every R / {GRID_PER_RADIUS} = {dz * 1e3:.3g} mm, "
+                   f"at most {MAX_FACE_SAMPLES:,} per guide")
+            if i0 == i1:
+                name = next(n for n in ("length", "end", "file") if hasattr(f0, n))
+                raise value_error(f"{label_of(f0, i0)}: {type(f0).__name__}", name, getattr(f0, name),
+                                  "m" if name != "file" else "",
+                                  f"a fault at most {limit:.6g} m long ({why})")
+            raise ParameterError(
+                f"guide {self.side}: its faults span {hi - lo - 6 * R:.6g} m, from {label_of(f0, i0)} to "
+                f"{label_of(f1, i1)}: allowed faults within {limit:.6g} m of one another on one guide ({why})")
+        if base + sum(int(np.ceil((b - a) / d)) + 1 for a, b, d, _ in plan[1:]) > MAX_FACE_SAMPLES:
+            i, f = min(plan[1:], key=lambda p: p[2])[3]
+            raise f.resolution_error(i, MAX_FACE_SAMPLES - base, SAMPLES_PER_FEATURE)
         fine = [(a, b) for a, b, _, _ in plan[1:]]
         kinks = np.unique(np.array([k for _, f in self.faults for k in f.kinks()], dtype=float))
         stretches = (self._stretch(lo, hi, dz, kinks, fine),
@@ -296,6 +301,14 @@ class GuideProfile:
             self._face = self._sampled_face()
             return self._face
         return SampledFace((), np.zeros(0), np.zeros(0), np.zeros(0, dtype=np.int8))
+
+
+def piece_middles(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """A height (m) inside each piece ``(lo, hi)``: the middle, or 1 m inside an open end."""
+    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    with np.errstate(invalid="ignore"):
+        return np.where(np.isfinite(lo) & np.isfinite(hi), 0.5 * (lo + hi),
+                        np.where(np.isfinite(hi), hi - 1.0, np.where(np.isfinite(lo), lo + 1.0, 0.0)))
 
 
 @functools.lru_cache(maxsize=32)

@@ -127,6 +127,9 @@ class RandomIrregularity(Fault):
     def feature_length(self):
         return self.wavelength_min / (2.0 * math.pi)
 
+    def peak_offset(self):
+        return 5.0 * self.rms  # as check_with: a Gaussian reaches 5 sigma over 6e-7 of its length
+
     def resolution_error(self, index, max_samples, per_feature):
         from hoist_mj.model.faults.base import label_of
         span = self.end - self.start

@@ -135,6 +135,9 @@ class Bump(_CurvedOverLength):
     def feature_length(self):
         return self.length / (2.0 * math.pi)  # sin^2 = (1 - cos(2 pi s / length)) / 2
 
+    def peak_offset(self):
+        return abs(self.height)
+
     def check_with(self, hoist) -> None:
         _limit_travel(self, "height", self.height, hoist)
 
@@ -211,6 +214,9 @@ class Bend(_CurvedOverLength):
 
     def feature_length(self):
         return self.length / math.pi
+
+    def peak_offset(self):
+        return abs(self.amplitude)
 
     def check_with(self, hoist) -> None:
         _limit_travel(self, "amplitude", self.amplitude, hoist)
