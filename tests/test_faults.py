@@ -133,7 +133,8 @@ def test_override_keys_by_index_and_the_old_fault_key():
     ([{"kind": "random", "wavelength_min": 2.0, "wavelength_max": 1.0}], "wavelength_max = 1.0 m is invalid"),
     ([{"kind": "random", "seed": -1}], "seed = -1 is invalid"),
     ([{"kind": "step", "side": "C"}], "side = 'C' is invalid"),
-    ([{"kind": "bump", "position": 3.0}], r"faults\[0\] \(bump\): Bump.position puts the fault at 3.0 m"),
+    ([{"kind": "bump", "position": -5.0}],
+     r"faults\[0\] \(bump\): Bump.position puts the fault from -5.0 to -4.5 m, below"),
     ([{"kind": "step", "height": 0.03}, {"kind": "ramp", "height": 0.03, "position": 20.0}],
      "guide A: the faults offset its face by up to 0.06 m"),
 ])

@@ -130,7 +130,7 @@ def fault_times(hoist: HoistParams, scenario: Scenario) -> np.ndarray:
         on_side = np.array([s == side for s in SHOE_SIDES])
         for (i, _), (z0, z1) in zip(prof.faults, prof.extents()):
             start = (np.array([z0, z1])[None, :] - dz[on_side, None])
-            times = cycle.time_at(start)
+            times = np.maximum(cycle.time_at(start), 0.0)  # a fault already under a roller: from t = 0
             out[i] = times[:, 0].min(), times[:, 1].max()
     return out
 

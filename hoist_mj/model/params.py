@@ -18,6 +18,7 @@ from typing import NamedTuple
 from hoist_mj.errors import ParameterError
 from hoist_mj.model.damper_dynamics import DamperDynamicsParams
 from hoist_mj.model.faults import KINDS, SIDES, Fault, Step, profiles
+from hoist_mj.model.faults.base import label_of
 from hoist_mj.model.fields import param as _f
 from hoist_mj.model.fields import validate_numbers as _validate_numbers
 from hoist_mj.model.fields import value_error
@@ -200,24 +201,36 @@ def check_passable(hoist: HoistParams, faults: tuple) -> None:
         except ParameterError as exc:
             raise ParameterError(f"faults[{i}] ({f.kind}): {exc}") from None
     for side, prof in profiles(tuple(faults), hoist.roller_radius).items():
-        big = prof.largest_offset()
+        # The summed face against the limits each fault meets alone: faults that coincide add.
+        for z, jump in prof.jumps():
+            if abs(jump) >= hoist.roller_radius:
+                names = ", ".join(label_of(f, i) for i, f in prof.at(z))
+                raise ParameterError(f"guide {side}: the face jumps by {jump:g} m at {z:g} m ({names} together), "
+                                     f"allowed |jump| < roller_radius ({hoist.roller_radius:g} m): a taller step "
+                                     "cannot be rolled over")
+        big, where = prof.largest_offset_at()
         if big >= hoist.shoe_travel:
-            raise ParameterError(f"guide {side}: the faults offset its face by up to {big:g} m, allowed less than "
-                                 f"shoe_travel ({hoist.shoe_travel:g} m): the shoe would hit its end stop")
+            names = ", ".join(label_of(f, i) for i, f in prof.at(where))
+            raise ParameterError(f"guide {side}: the faults offset its face by up to {big:g} m (at {where:g} m: "
+                                 f"{names}), allowed less than shoe_travel ({hoist.shoe_travel:g} m): the shoe "
+                                 "would hit its end stop")
 
 
 def check_config(cfg: Config) -> None:
-    """Cross-object checks: passable faults, all met after the run starts."""
+    """Cross-object checks: passable faults, each met by a roller (at t = 0 or later)."""
     hoist, faults, scenario = cfg
     if scenario.faults != faults:
         raise ParameterError(f"Config.faults ({faults}) and Config.scenario.faults ({scenario.faults}) differ: "
                              "build the Config with the same faults in both (load_config and with_overrides do)")
     check_passable(hoist, faults)
-    top_roller = scenario.start_height + hoist.l_h2 + hoist.roller_radius
+    # A fault may lie under the rollers at t = 0 (a survey from 0 m): both plants start at rest on the
+    # faces they stand on.  One wholly below the lower rollers would never be met.
+    low_roller = scenario.start_height - hoist.l_h1 - hoist.roller_radius
     for i, f in enumerate(faults):
-        a = f.span()[0]
-        if a <= top_roller:
+        a, b = f.span()
+        if b <= low_roller:
             name = f.start_field
             raise ParameterError(
-                f"faults[{i}] ({f.kind}): {type(f).__name__}.{name} puts the fault at {a!r} m, allowed above the "
-                f"upper rollers at t = 0 (> {top_roller:g} m), so that the container starts on the undisturbed guide")
+                f"faults[{i}] ({f.kind}): {type(f).__name__}.{name} puts the fault from {a!r} to {b!r} m, below the "
+                f"lower rollers at t = 0 ({low_roller + hoist.roller_radius:g} m): allowed a fault that reaches "
+                f"above {low_roller:g} m, which the rollers meet")

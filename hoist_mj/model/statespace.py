@@ -78,6 +78,21 @@ def state_space(params: HoistParams) -> tuple[np.ndarray, np.ndarray, np.ndarray
     return A, B, R
 
 
+def equilibrium(params: HoistParams, x_r: np.ndarray, xd_r: np.ndarray) -> np.ndarray:
+    """State ``X`` (12,) at rest on guide faces that displace the rollers by ``x_r`` (m, lab x, (4,)).
+
+    The static solution ``K q = K_r x_r`` with its rate ``qd = K^-1 K_r xd_r`` (the faces moving by
+    at ``xd_r``, m/s): a run that starts on displaced faces starts from where the plant sits on them,
+    not from the undisplaced rest (which would ring).  Zero excitation gives zero.
+    """
+    M, C, K, Bf, shoes = second_order(params)
+    Kr = params.k_r * shoes
+    X = np.zeros(N_X)
+    X[:N_Q] = np.linalg.solve(K, Kr @ np.asarray(x_r, dtype=float))
+    X[N_Q:] = np.linalg.solve(K, Kr @ np.asarray(xd_r, dtype=float))
+    return X
+
+
 @dataclass(frozen=True)
 class Mode:
     frequency_hz: float  # undamped natural frequency

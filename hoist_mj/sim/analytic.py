@@ -6,7 +6,15 @@ import numpy as np
 
 from hoist_mj.model.guide import shoe_excitation, shoe_side_signs
 from hoist_mj.model.params import Config
-from hoist_mj.model.statespace import N_Q, N_X, container_point_matrix, deflection_matrix, discretize, state_space
+from hoist_mj.model.statespace import (
+    N_Q,
+    N_X,
+    container_point_matrix,
+    deflection_matrix,
+    discretize,
+    equilibrium,
+    state_space,
+)
 from hoist_mj.sim.events import Events, detect_events
 from hoist_mj.sim.plant import SIGNAL_UNITS, PlantReadings, open_loop
 from hoist_mj.sim.signals import SimResult
@@ -32,9 +40,10 @@ class AnalyticPlant:
 
     def reset(self) -> None:
         self.k = 0
-        self.x = np.zeros(N_X)
         self.u = np.zeros(4)
         self._w = self._excitation(0)
+        # At rest on the faces under the rollers at t = 0 (zero on an undisturbed guide).
+        self.x = equilibrium(self.config.hoist, self._w[:4], self._w[4:]) if np.any(self._w) else np.zeros(N_X)
 
     @property
     def time(self) -> float:

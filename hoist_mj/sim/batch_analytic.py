@@ -35,6 +35,7 @@ from hoist_mj.model.statespace import (
     container_point_matrix,
     deflection_matrix,
     discretize,
+    equilibrium,
     state_space,
 )
 
@@ -157,6 +158,9 @@ def run_batch(configs: Config | Sequence[Config], controller: str, *, hoists: Se
     A6, B6, R6, S = P["A6"], P["B6"], P["R6"], P["S"]
     SG = np.concatenate([S, P["G"]], axis=1)  # (B, 8, 6): deflection rates and container velocities at the shoes
     x = np.zeros((nb, 12))
+    W0 = np.broadcast_to(W[0], (nb, 8))
+    for b in np.nonzero(np.any(W0 != 0.0, axis=1))[0]:  # at rest on faces already under a roller
+        x[b] = equilibrium(hoists[b], W0[b, :4], W0[b, 4:])
     u = np.zeros((nb, 4))
     acc = np.empty((nb, n))
     v_c = np.empty((nb, n))

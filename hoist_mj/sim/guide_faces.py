@@ -517,86 +517,122 @@ class GuideWindow:
         return keep, pos, quat, size
 
 
-#: Largest error of the prototype's roller path, as a share of the fault's own (its area under the path,
-#: which sets the push the shoes get), that :func:`unresolved_faults` lets pass.  Measured at 9 m/s and
-#: 1 ms: a 0.5 mm x 20 mm bump's path area is 11 % short and its first-impact peak 11 % low against a
-#: 0.25 ms tick; a 5 mm x 20 mm bump: 0.7 % and 4.5 %.
+#: Largest error of the roller path the window builds, as a share of the fault's own (its area under the
+#: path, which sets the push the shoes get), that :func:`unresolved_faults` lets pass.
 RESOLUTION_TOLERANCE = 0.05
 
 
 def unresolved_faults(config: Config, tolerance: float = RESOLUTION_TOLERANCE) -> list[str]:
-    """One line per curved fault whose roller path the prototype's guide faces cannot follow closely.
+    """The faults whose roller path the co-simulation's control tick cannot resolve, as warning lines.
 
-    The window's boxes put each roller's centre on the envelope at every tick node and straight between
-    nodes.  Where the envelope bends within a tick's travel the straight path departs from it; this
-    compares the area under the two paths over the fault (the push a shoe gets) and reports a fault
-    whose area is off by more than ``tolerance`` of its own.  The analytic model samples the same path
-    once per tick, so both models are coarse there, and a shorter ``control_period`` resolves it (the
-    error falls with its square).  Edges (a step's riser, a gap's rims) are exact and not counted;
-    faces of flat pieces only are never a window.
+    Both plants see a fault through its roller-centre envelope once per control tick: the analytic model
+    samples it (first-order hold), the prototype's window rebuilds its boxes from it (straight between
+    the nodes; edges exact).  A fault is reported when
+
+    * its event (``Fault.event_length``: a step's arc over its edge, a gap's width, a bump's crest, a
+      random guide's shortest crests) lasts fewer control ticks of travel than its kind needs
+      (``Fault.event_ticks``, measured per kind), or
+    * on a curved face, the area under the path the window builds is off the exact path's by more than
+      ``tolerance`` (the push the shoes get);
+
+    faults a hundred times smaller than the run's largest are left out (they move nothing it reports).
+
+    The numbers then depend on the tick; the lines say which ``control_period`` resolves them.  A 20 mm
+    step into the rollers at 9 m/s (the default) lasts 8.5 ticks.
     """
     hoist, _, scenario = config
-    layout = None
     R = hoist.roller_radius
     profs = guide_profiles(hoist, scenario)
     dt = scenario.control_period
-    z_cm = HoistCycle(scenario).height(np.arange(scenario.n_ticks + 2) * dt)
-    y_t, _ = tick_envelope(hoist, scenario)
-    out = []
+    cycle = HoistCycle(scenario)
+    short: list[tuple[str, float, float, float]] = []  # (label, event length, travel per tick, ticks needed)
+    rough: list[str] = []
+    # A fault a hundred times smaller than the run's largest moves nothing the run reports.
+    peaks = [p for p in (f.peak_offset() for f in scenario.faults) if p is not None]
+    floor = 0.01 * max(peaks, default=0.0)
+    z_cm = y_t = None
     for side in ("A", "B"):
         prof = profs[side]
-        curved = [(k, (i, f)) for k, (i, f) in enumerate(prof.faults) if not f.piecewise_flat]
-        if not curved:
+        if not prof.faults:
             continue
-        if layout is None:
-            layout = face_layout(config)
-        if not layout.windowed[side]:
-            continue
-        edges = prof.edges()
         extents = prof.extents()
-        v = HoistCycle(scenario).max_speed
-        for k, (i, f) in curved:
-            fl, peak = f.feature_length(), f.peak_offset()
+        rollers = [(k, dz) for k, (dz, s) in enumerate(zip(shoe_heights(hoist), SHOE_SIDES)) if s == side]
+        for n_f, (i, f) in enumerate(prof.faults):
+            label = f"faults[{i}] ({f.kind}) on guide {side}"
+            z0, z1 = extents[n_f]
+            # Travel in one tick where the rollers meet it (a trapezoid meets some faults slowly).
+            times = np.clip(cycle.time_at(np.array([0.5 * (z0 + z1) - dz for _, dz in rollers])), 0.0,
+                            scenario.duration)
+            travel = float(np.max(cycle.speed(times))) * dt
+            if travel <= 0.0:
+                continue
+            peak = f.peak_offset()
+            if peak is not None and peak < floor:
+                continue
+            event = f.event_length(R)
+            if event is not None and event < f.event_ticks * travel:
+                short.append((label, event, travel, f.event_ticks))
+                continue
+            if f.piecewise_flat:
+                continue
+            fl = f.feature_length()
             if fl is not None and peak is not None and peak * R / fl ** 2 < 0.5 \
-                    and (v * dt / fl) ** 2 / 12.0 < 0.2 * tolerance:
+                    and (travel / fl) ** 2 / 12.0 < 0.2 * tolerance:
                 # Gentle against the roller (its path is the face's, curvature ~ peak / fl^2 << 1 / R) and long
                 # against a tick (the straight path's area error ~ (travel / fl)^2 / 12): resolved.
                 continue
-            z0, z1 = extents[k]
-            base = float(prof.envelope(np.array([z0]))[0][0])
-            worst, travel = 0.0, 0.0
-            for shoe, (dz, s) in enumerate(zip(shoe_heights(hoist), SHOE_SIDES)):
-                if s != side:
-                    continue
-                zn = z_cm + dz
-                ticks = np.nonzero((zn[1:] > z0) & (zn[:-1] < z1))[0]
-                zs, ze = zn[ticks], zn[ticks + 1]
-                if len(edges) and len(ticks):
-                    j = np.searchsorted(edges, zs)
-                    gap = np.minimum(np.abs(zs - edges[np.clip(j - 1, 0, len(edges) - 1)]),
-                                     np.abs(zs - edges[np.clip(j, 0, len(edges) - 1)]))
-                    keep = gap > R + np.abs(ze - zs)
-                    ticks, zs, ze = ticks[keep], zs[keep], ze[keep]
-                if not len(ticks):
-                    continue
-                # The exact path's area over each tick by Simpson's rule on its two halves; the built one's
-                # (straight between the nodes) by the trapezoid.
-                q = np.linspace(0.0, 1.0, 5)[1:-1]
-                yq, _ = prof.envelope(zs[:, None] + q[None, :] * (ze - zs)[:, None])
-                ys, ye = y_t[ticks, shoe] - base, y_t[ticks + 1, shoe] - base
-                yq = yq - base
-                exact = (ys + 4.0 * yq[:, 0] + 2.0 * yq[:, 1] + 4.0 * yq[:, 2] + ye) / 12.0 * (ze - zs)
-                built = 0.5 * (ys + ye) * (ze - zs)
-                own = float(np.sum(np.abs(exact)))
-                if own > 0.0:
-                    share = abs(float(np.sum(exact - built))) / own
-                    if share > worst:
-                        worst, travel = share, float(np.max(ze - zs))
-            if worst <= tolerance:
-                continue
-            finer = dt * math.sqrt(tolerance / worst)
-            out.append(f"faults[{i}] ({f.kind}) on guide {side}: between control ticks ({travel * 1e3:.3g} mm of "
-                       f"travel each) the prototype's roller path is straight, and its area over the fault is "
-                       f"{100 * worst:.0f} % off the exact path's; the analytic model samples the path the same "
-                       f"way: control_period <= {finer:.2g} s resolves it to {100 * tolerance:g} %")
-    return out
+            if z_cm is None:
+                z_cm = cycle.height(np.arange(scenario.n_ticks + 2) * dt)
+                y_t, _ = tick_envelope(hoist, scenario)
+            worst = _area_error(prof, z0, z1, rollers, z_cm, y_t, R)
+            if worst > tolerance:
+                rough.append(f"{label}: between control ticks ({travel * 1e3:.3g} mm of travel each) the "
+                             f"prototype's roller path is straight, and its area over the fault is "
+                             f"{100 * worst:.0f} % off the exact path's (the analytic model samples it the same "
+                             f"way): control_period <= {dt * math.sqrt(tolerance / worst):.2g} s resolves it to "
+                             f"{100 * tolerance:g} %")
+    return ([_short(short, dt)] if short else []) + rough
+
+
+def _area_error(prof: GuideProfile, z0: float, z1: float, rollers, z_cm: np.ndarray, y_t: np.ndarray,
+                R: float) -> float:
+    """Largest share (over the rollers of the guide) by which the area under the straight-between-nodes
+    path over ``z0 .. z1`` departs from the exact path's; ticks within reach of an edge are left out (the
+    window builds edges exactly)."""
+    edges = prof.edges()
+    base = float(prof.envelope(np.array([z0]))[0][0])
+    worst = 0.0
+    for shoe, dz in rollers:
+        zn = z_cm + dz
+        ticks = np.nonzero((zn[1:] > z0) & (zn[:-1] < z1))[0]
+        zs, ze = zn[ticks], zn[ticks + 1]
+        if len(edges) and len(ticks):
+            j = np.searchsorted(edges, zs)
+            gap = np.minimum(np.abs(zs - edges[np.clip(j - 1, 0, len(edges) - 1)]),
+                             np.abs(zs - edges[np.clip(j, 0, len(edges) - 1)]))
+            keep = gap > R + np.abs(ze - zs)
+            ticks, zs, ze = ticks[keep], zs[keep], ze[keep]
+        if not len(ticks):
+            continue
+        # The exact path's area over each tick by Simpson's rule on its two halves; the built one's by the
+        # trapezoid.
+        q = np.array([0.25, 0.5, 0.75])
+        yq, _ = prof.envelope(zs[:, None] + q[None, :] * (ze - zs)[:, None])
+        y = np.column_stack([y_t[ticks, shoe], yq, y_t[ticks + 1, shoe]]) - base
+        exact = (y[:, 0] + 4.0 * y[:, 1] + 2.0 * y[:, 2] + 4.0 * y[:, 3] + y[:, 4]) / 12.0 * (ze - zs)
+        built = 0.5 * (y[:, 0] + y[:, 4]) * (ze - zs)
+        own = float(np.sum(np.abs(exact)))
+        if own > 1e-6 * (z1 - z0):  # a path that moves by less than a micrometre is no fault's
+            worst = max(worst, abs(float(np.sum(exact - built))) / own)
+    return worst
+
+
+def _short(short: list[tuple[str, float, float, float]], dt: float) -> str:
+    """One line for every fault whose roller-path event lasts too few ticks (a long shaft has many)."""
+    short = sorted(short, key=lambda e: e[1] / (e[2] * e[3]))
+    label, event, travel, need = short[0]
+    names = ", ".join(e[0] for e in short[:4]) + (f" and {len(short) - 4} more" if len(short) > 4 else "")
+    return (f"{len(short)} fault(s) too short for the control tick ({names}): the shortest, {label}, lasts "
+            f"{event / travel:.2g} ticks ({event * 1e3:.3g} mm at {travel * 1e3:.3g} mm of travel a tick; allowed "
+            f"{need:g}); both models see a fault once a tick, so these numbers depend on the tick: "
+            f"control_period <= {dt * event / (need * travel):.2g} s resolves them all")

@@ -25,7 +25,7 @@ from hoist_mj.sim.contact import SHOES
 from hoist_mj.sim.events import Events, detect_events
 from hoist_mj.sim.guide_faces import GuideWindow, face_layout, unresolved_faults
 from hoist_mj.sim.plant import SIGNAL_UNITS, PlantReadings, open_loop
-from hoist_mj.sim.prototype_model import build_spec, contact_stiffness_from
+from hoist_mj.sim.prototype_model import build_spec, contact_stiffness_from, start_state
 from hoist_mj.sim.signals import SimResult
 
 #: Warnings after which MuJoCo has reset the state: the run is garbage.
@@ -130,7 +130,9 @@ class Prototype:
             self.data.warning[W.mjWARN_BADQACC], self.data.warning[W.mjWARN_BADQVEL],
             self.data.warning[W.mjWARN_BADQPOS])
         self.reset()
-        self.rest_shoe_x = self.data.sensordata[self.idx.shoe_x].copy()
+        # Shoe positions are reported from the rest on an undisturbed guide (as the analytic model's),
+        # also when the run starts on faces that already displace them (prototype_model.rest_state).
+        self.rest_shoe_x = self.data.sensordata[self.idx.shoe_x] - start_state(config)[2:6]
 
     # -- Plant protocol -------------------------------------------------
     def reset(self) -> None:

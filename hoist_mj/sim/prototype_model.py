@@ -38,9 +38,10 @@ import numpy as np
 
 from hoist_mj.errors import ParameterError
 from hoist_mj.io_safe import check_out_file, write_text
-from hoist_mj.model.guide import SHOE_SIDES, SIDE_SIGN, guide_extent, shoe_heights
+from hoist_mj.model.guide import SHOE_SIDES, SIDE_SIGN, guide_extent, shoe_excitation, shoe_heights
 from hoist_mj.model.motion import HoistCycle
 from hoist_mj.model.params import Config, check_config, value_error
+from hoist_mj.model.statespace import deflection_matrix, equilibrium
 from hoist_mj.sim.contact import SHOES
 from hoist_mj.sim.guide_faces import face_layout, fixed_geom, window_geom
 from hoist_mj.sim.modes import MAX_STEP_OMEGA, check_time_step  # noqa: F401  (MAX_STEP_OMEGA: kept importable here)
@@ -275,15 +276,49 @@ def build_spec(config: Config, scene: bool = False) -> mujoco.MjSpec:
     drive.gainprm[0] = kv
     drive.biasprm[2] = -kv
 
-    nq = len(spec.joints)  # every joint is a slide or hinge: one coordinate each
-    qpos, qvel = np.zeros(nq), np.zeros(nq)
-    qpos[0] = scenario.start_height
-    v0 = float(HoistCycle(scenario).speed(0.0))  # a trapezoid starts from rest
-    qvel[0] = v0
+    qpos, qvel = rest_state(spec.compile(), config, k_t)
+    v0 = float(qvel[0])
     spec.add_key(name="rest", qpos=qpos, qvel=qvel, ctrl=np.array([v0, 0.0, 0.0, 0.0, 0.0]))
     # Every mode of the plant as built, at its rest keyframe (not a list of expected ones), against the step.
     check_time_step(spec.compile(), config)
     return _in_scene(spec, config) if scene else spec
+
+
+def start_state(config: Config) -> np.ndarray:
+    """The analytic state (12,) both plants start from: rest on the faces under the rollers at t = 0."""
+    hoist, _, scenario = config
+    x_r, xd_r = (a[0] for a in shoe_excitation(np.array([0.0]), hoist, scenario))
+    return equilibrium(hoist, x_r, xd_r)
+
+
+def rest_state(model: mujoco.MjModel, config: Config, k_t: float) -> tuple[np.ndarray, np.ndarray]:
+    """``qpos``, ``qvel`` of the plant at rest on the guide faces under its rollers at t = 0.
+
+    On an undisturbed guide: everything at zero but the hoist's height and speed.  Where a fault already
+    lies under a roller (a survey from 0 m), the analytic model's equilibrium on those faces
+    (:func:`hoist_mj.model.statespace.equilibrium`), so both plants start from the same state: container
+    and pitch, each buffer's deflection, and each tyre compressed by the change of its roller's force
+    (the rim contact takes the rest, ``1/k_r = 1/k_t + 1/K_c``).
+    """
+    hoist, _, scenario = config
+    qpos, qvel = np.zeros(model.nq), np.zeros(model.nv)
+    qpos[0] = scenario.start_height
+    qvel[0] = float(HoistCycle(scenario).speed(0.0))  # a trapezoid starts from rest
+    x_r, xd_r = (a[0] for a in shoe_excitation(np.array([0.0]), hoist, scenario))
+    if not (np.any(x_r) or np.any(xd_r)):
+        return qpos, qvel
+    X = start_state(config)
+    q, qd = X[:6], X[6:]
+    S = deflection_matrix(hoist)
+    adr = lambda name: int(model.joint(name).qposadr[0])  # noqa: E731  (1-dof joints: qpos = qvel address)
+    for name, v, rate in (("x_c", q[0], qd[0]), ("theta", q[1], qd[1])):
+        qpos[adr(name)], qvel[adr(name)] = v, rate
+    for k, (i, side) in enumerate(zip(SHOES, SHOE_SIDES, strict=True)):
+        s = SIDE_SIGN[side]
+        qpos[adr(f"shoe_{i}")], qvel[adr(f"shoe_{i}")] = S[k] @ q, S[k] @ qd
+        qpos[adr(f"tyre_{i}")] = hoist.k_r * s * (x_r[k] - q[2 + k]) / k_t
+        qvel[adr(f"tyre_{i}")] = hoist.k_r * s * (xd_r[k] - qd[2 + k]) / k_t
+    return qpos, qvel
 
 
 def _contact_stiffness(model: mujoco.MjModel, config: Config) -> float:

@@ -93,6 +93,15 @@ class Fault:
         ``L``: ``L / (2 pi)``), or ``None`` for a face of straight pieces: how finely it must be sampled."""
         return None
 
+    #: Fewest control ticks the roller-path event of this kind (:meth:`event_length`) must last for the
+    #: co-simulation to resolve it (measured per kind: ``hoist_mj.sim.guide_faces.unresolved_faults``).
+    event_ticks: ClassVar[float] = 2.0
+
+    def event_length(self, R: float) -> float | None:
+        """Length (m) along the shaft of the roller-centre event this fault makes for rollers of radius
+        ``R`` (a step: the arc over its edge; a bump: its path above half its height), or ``None``."""
+        return None
+
     def peak_offset(self) -> float | None:
         """Largest |offset| (m) of the face this fault alone makes, or ``None`` if only the face knows it."""
         return None

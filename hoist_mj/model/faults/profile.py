@@ -160,16 +160,37 @@ class GuideProfile:
 
     def largest_offset(self) -> float:
         """Largest |offset| (m) of the face (on its edges, vertices, exact points and samples)."""
+        return self.largest_offset_at()[0]
+
+    def largest_offset_at(self) -> tuple[float, float]:
+        """Largest |offset| (m) of the face and a height (m) where it is reached."""
         if not self.faults:
-            return 0.0
+            return 0.0, 0.0
         if self._face is not None:
+            zz = np.concatenate([s.z0 + s.dz * np.arange(len(s.y)) for s in self._face.stretches] + [self._face.pz])
             vals = np.concatenate([s.y for s in self._face.stretches] + [self._face.py])
-            vals = vals[np.isfinite(vals)]
-            return float(np.max(np.abs(vals))) if len(vals) else 0.0
-        zz = np.concatenate([self._exact_heights()]
-                            + [np.asarray(f.vertices(self.R / 4), dtype=float) for _, f in self.faults])
-        vals = np.concatenate([self.offset(zz), self.offset(zz, left=True)])
-        return float(np.nanmax(np.abs(vals))) if np.any(np.isfinite(vals)) else 0.0
+        else:
+            z1 = np.concatenate([self._exact_heights()]
+                                + [np.asarray(f.vertices(self.R / 4), dtype=float) for _, f in self.faults])
+            zz = np.concatenate([z1, z1])
+            vals = np.concatenate([self.offset(z1), self.offset(z1, left=True)])
+        mag = np.where(np.isfinite(vals), np.abs(vals), -1.0)
+        k = int(np.argmax(mag))
+        return (float(mag[k]), float(zz[k])) if mag[k] >= 0 else (0.0, 0.0)
+
+    def at(self, z: float) -> list[tuple[int, Fault]]:
+        """The faults (index, fault) that offset the face at height ``z`` (m), or change it there."""
+        zz = np.array([z])
+        return [(i, f) for i, f in self.faults
+                if np.nan_to_num(f.offset(zz)[0], nan=1.0) != 0.0 or np.nan_to_num(f.offset(zz, left=True)[0], nan=1.0)
+                != 0.0 or z in f.breaks()]
+
+    def jumps(self) -> list[tuple[float, float]]:
+        """Each edge where the face jumps between two faces (not into a missing one): (height, jump) in m."""
+        e = self.edges()
+        lo, hi = self.offset(e, left=True), self.offset(e)
+        ok = np.isfinite(lo) & np.isfinite(hi)
+        return [(float(z), float(b - a)) for z, a, b, k in zip(e, lo, hi, ok) if k]
 
     # -- internals --------------------------------------------------------
     def _check_overlaps(self) -> None:

@@ -127,6 +127,12 @@ class RandomIrregularity(Fault):
     def feature_length(self):
         return self.wavelength_min / (2.0 * math.pi)
 
+    #: Its shortest crests (measured: 1.4 ticks of them read 8 % off, 2.8 ticks 3 %).
+    event_ticks = 4.0
+
+    def event_length(self, R):
+        return 0.5 * self.wavelength_min  # a crest of the shortest wave above half its height
+
     def peak_offset(self):
         return 5.0 * self.rms  # as check_with: a Gaussian reaches 5 sigma over 6e-7 of its length
 

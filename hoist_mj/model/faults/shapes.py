@@ -18,6 +18,17 @@ from hoist_mj.model.faults.base import Fault, circle_drop
 from hoist_mj.model.fields import param, value_error
 
 
+def _arc(h: float, R: float) -> float:
+    """Length (m) along the shaft of a roller centre's arc over an edge of height ``h`` (m)."""
+    return math.sqrt(max(2.0 * R * abs(h) - h * h, 0.0))
+
+
+def _crest(width: float, h: float, R: float) -> float:
+    """Length (m) of a roller path above half its height ``h`` over a crest of that ``width`` at half height:
+    the face's own, or, where the roller cannot reach into its flanks, the arc of radius R about its tip."""
+    return max(width, 2.0 * math.sqrt(R * h)) if h > 0 else width
+
+
 def _limit_travel(fault: Fault, name: str, value: float, hoist) -> None:
     if abs(value) >= hoist.shoe_travel:
         raise value_error(fault.label(), name, value, "m",
@@ -83,6 +94,12 @@ class Step(Fault):
             y[z >= z1] = h
         return y, slope
 
+    def event_length(self, R):
+        return _arc(self.height, R)
+
+    def peak_offset(self):
+        return abs(self.height)
+
     def check_with(self, hoist) -> None:
         if abs(self.height) >= hoist.roller_radius:
             raise value_error(self.label(), "height", self.height, "m",
@@ -138,6 +155,12 @@ class Bump(_CurvedOverLength):
     def peak_offset(self):
         return abs(self.height)
 
+    #: A bump's event is its crest (measured: 3.3 ticks of it read 7-13 % off, 6 ticks within 2 %).
+    event_ticks = 4.0
+
+    def event_length(self, R):
+        return _crest(0.5 * self.length, self.height, R)
+
     def check_with(self, hoist) -> None:
         _limit_travel(self, "height", self.height, hoist)
 
@@ -187,6 +210,12 @@ class Gap(Fault):
         slope[inside] = np.where(use_a, -da / ra, db / rb)
         return y, slope
 
+    def event_length(self, R):
+        return self.width
+
+    def peak_offset(self):
+        return None  # the face is missing: the roller's dip depends on its radius
+
     def check_with(self, hoist) -> None:
         if self.width >= 2.0 * hoist.roller_radius:
             raise value_error(self.label(), "width", self.width, "m",
@@ -218,6 +247,11 @@ class Bend(_CurvedOverLength):
     def peak_offset(self):
         return abs(self.amplitude)
 
+    event_ticks = 4.0
+
+    def event_length(self, R):
+        return _crest(2.0 * self.length / 3.0, self.amplitude, R)  # sin >= 1/2 over the middle two thirds
+
     def check_with(self, hoist) -> None:
         _limit_travel(self, "amplitude", self.amplitude, hoist)
 
@@ -239,6 +273,12 @@ class Ramp(_OverLength):
     def offset(self, z, left=False):
         s = self._along(z)
         return self.height * np.clip(s, 0.0, 1.0)
+
+    def event_length(self, R):
+        return max(self.length, _arc(self.height, R))  # a short ramp is a step
+
+    def peak_offset(self):
+        return abs(self.height)
 
     def check_with(self, hoist) -> None:
         _limit_travel(self, "height", self.height, hoist)
