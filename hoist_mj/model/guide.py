@@ -121,7 +121,8 @@ def tick_envelope(hoist: HoistParams, scenario: Scenario) -> tuple[np.ndarray, n
 
 def fault_times(hoist: HoistParams, scenario: Scenario) -> np.ndarray:
     """Per fault, (t_enter, t_leave) (s): the first roller centre of its guide entering the fault's
-    envelope and the last one leaving it (``inf`` if the cycle never gets there).  Shape ``(n_faults, 2)``."""
+    envelope and the last one leaving it (``inf`` if the cycle never gets there; from 0 for a fault already
+    under a roller at t = 0; rollers already past it do not count).  Shape ``(n_faults, 2)``."""
     cycle = HoistCycle(scenario)
     dz = shoe_heights(hoist)
     out = np.zeros((len(scenario.faults), 2))
@@ -130,7 +131,12 @@ def fault_times(hoist: HoistParams, scenario: Scenario) -> np.ndarray:
         on_side = np.array([s == side for s in SHOE_SIDES])
         for (i, _), (z0, z1) in zip(prof.faults, prof.extents()):
             start = (np.array([z0, z1])[None, :] - dz[on_side, None])
-            times = np.maximum(cycle.time_at(start), 0.0)  # a fault already under a roller: from t = 0
+            # A roller already past the fault at t = 0 never meets it; one already on it, from t = 0.
+            ahead = start[:, 1] > scenario.start_height
+            if not ahead.any():
+                out[i] = 0.0, 0.0
+                continue
+            times = np.maximum(cycle.time_at(start[ahead]), 0.0)
             out[i] = times[:, 0].min(), times[:, 1].max()
     return out
 

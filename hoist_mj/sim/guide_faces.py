@@ -522,7 +522,14 @@ class GuideWindow:
 RESOLUTION_TOLERANCE = 0.05
 
 
-def unresolved_faults(config: Config, tolerance: float = RESOLUTION_TOLERANCE) -> list[str]:
+#: Edges lower than this many times the rim's preload penetration are where the rim touches the faces on
+#: both sides at once (two near-rigid contacts in parallel): measured, a 1 um step reads 0.0093 m/s^2 on
+#: the prototype against 3e-5 analytic, 30 um 1.5 x, 100 um 0.96 x (penetration 67 um).
+EDGE_PENETRATIONS = 2.0
+
+
+def unresolved_faults(config: Config, tolerance: float = RESOLUTION_TOLERANCE,
+                      penetration: float | None = None) -> list[str]:
     """The faults whose roller path the co-simulation's control tick cannot resolve, as warning lines.
 
     Both plants see a fault through its roller-centre envelope once per control tick: the analytic model
@@ -533,12 +540,12 @@ def unresolved_faults(config: Config, tolerance: float = RESOLUTION_TOLERANCE) -
       random guide's shortest crests) lasts fewer control ticks of travel than its kind needs
       (``Fault.event_ticks``, measured per kind), or
     * on a curved face, the area under the path the window builds is off the exact path's by more than
-      ``tolerance`` (the push the shoes get);
-
-    faults a hundred times smaller than the run's largest are left out (they move nothing it reports).
+      ``tolerance`` (the push the shoes get).
 
     The numbers then depend on the tick; the lines say which ``control_period`` resolves them.  A 20 mm
-    step into the rollers at 9 m/s (the default) lasts 8.5 ticks.
+    step into the rollers at 9 m/s (the default) lasts 8.5 ticks.  With the rim's preload ``penetration``
+    (m; the prototype gives it), an edge lower than ``EDGE_PENETRATIONS`` times it is reported too: the
+    prototype overstates it, and the analytic model is the one to believe there.
     """
     hoist, _, scenario = config
     R = hoist.roller_radius
@@ -547,9 +554,7 @@ def unresolved_faults(config: Config, tolerance: float = RESOLUTION_TOLERANCE) -
     cycle = HoistCycle(scenario)
     short: list[tuple[str, float, float, float]] = []  # (label, event length, travel per tick, ticks needed)
     rough: list[str] = []
-    # A fault a hundred times smaller than the run's largest moves nothing the run reports.
-    peaks = [p for p in (f.peak_offset() for f in scenario.faults) if p is not None]
-    floor = 0.01 * max(peaks, default=0.0)
+
     z_cm = y_t = None
     for side in ("A", "B"):
         prof = profs[side]
@@ -567,8 +572,6 @@ def unresolved_faults(config: Config, tolerance: float = RESOLUTION_TOLERANCE) -
             if travel <= 0.0:
                 continue
             peak = f.peak_offset()
-            if peak is not None and peak < floor:
-                continue
             event = f.event_length(R)
             if event is not None and event < f.event_ticks * travel:
                 short.append((label, event, travel, f.event_ticks))
@@ -591,6 +594,20 @@ def unresolved_faults(config: Config, tolerance: float = RESOLUTION_TOLERANCE) -
                              f"{100 * worst:.0f} % off the exact path's (the analytic model samples it the same "
                              f"way): control_period <= {dt * math.sqrt(tolerance / worst):.2g} s resolves it to "
                              f"{100 * tolerance:g} %")
+    low = []
+    if penetration is not None:
+        for side in ("A", "B"):
+            for z, jump in profs[side].jumps():
+                if abs(jump) < EDGE_PENETRATIONS * penetration:
+                    low.append((side, z, jump))
+    if low:
+        side, z, jump = min(low, key=lambda e: abs(e[2]))
+        names = ", ".join(f"guide {s} at {zz:g} m" for s, zz, _ in low[:4]) + (
+            f" and {len(low) - 4} more" if len(low) > 4 else "")
+        rough.append(f"{len(low)} edge(s) lower than {EDGE_PENETRATIONS:g} x the rims' preload penetration "
+                     f"({penetration * 1e6:.3g} um), on {names}: there the rim touches the faces on both "
+                     f"sides of the edge at once, and the prototype overstates it (the lowest: {jump * 1e6:.3g} um on "
+                     f"guide {side} at {z:g} m); believe the analytic model there")
     return ([_short(short, dt)] if short else []) + rough
 
 

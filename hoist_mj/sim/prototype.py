@@ -98,8 +98,9 @@ class Prototype:
         self.model = self.spec.compile()
         # Curved or long guides are a window of boxes that follows each roller (guide_faces).
         self.guide_window = GuideWindow(self.model, config, face_layout(config)) or None
+        self.contact_stiffness = contact_stiffness_from(self.model, "roller_1", scenario.physics_timestep)
         # Where those faces cannot follow a fault's roller path closely, runs say so (a warning).
-        self.face_unresolved = tuple(unresolved_faults(config))
+        self.face_unresolved = tuple(unresolved_faults(config, penetration=hoist.preload / self.contact_stiffness))
         # A hoisting cycle other than constant speed: the drive tracks the position-time law.
         cycle = HoistCycle(scenario)
         self._cycle = None if cycle.constant else cycle

@@ -119,6 +119,24 @@ class MeasuredProfile(Fault):
     def kinks(self):
         return (*self.breaks(), *self.positions)
 
+    def event_length(self, R):
+        """The shortest of its edges' arcs (a nonzero first or last offset is a step) and its segments (each a
+        ramp: its length, or the arc over its rise if longer), among those that move the face by more than
+        1 % of its largest offset."""
+        y = np.asarray(self.offsets)
+        z = np.asarray(self.positions)
+        big = float(np.max(np.abs(y)))
+        if big == 0.0:
+            return None
+        arc = lambda h: math.sqrt(max(2.0 * R * abs(h) - h * h, 0.0))  # noqa: E731
+        rise = np.diff(y)
+        events = [max(float(L), arc(h)) for L, h in zip(np.diff(z), rise) if abs(h) > 0.01 * big]
+        events += [arc(h) for h in (y[0], y[-1]) if abs(h) > 0.01 * big]
+        return min(events) if events else None
+
+    def peak_offset(self):
+        return float(np.max(np.abs(self.offsets)))
+
     def vertices(self, segment_length):
         z = np.asarray(self.positions)
         a, b = self.span()
