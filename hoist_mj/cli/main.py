@@ -408,13 +408,24 @@ def _benchmark_args(p) -> None:
 def cmd_export_model(args) -> int:
     from hoist_mj.sim.prototype_model import export_xml
 
-    path = export_xml(_config(args), args.out)
+    cfg = _config(args)
+    path = export_xml(cfg, args.out)
     print(f"Wrote {path}: the MuJoCo model the prototype runs for this config "
           f"(open it with: python -m mujoco.viewer --mjcf {path})")
+    from hoist_mj.sim.prototype_model import exported_hold
+    hold = exported_hold(cfg)
+    if hold is not None:
+        print(f"Its curved guide faces are the prototype's boxes as placed at t = 0: stepped in plain MuJoCo the "
+              f"container stays on its guides until t = {hold:.4g} s (the file says why)")
     return 0
 
 
 def _export_args(p) -> None:
+    p.epilog = ("Steps and gaps are fixed boxes: the file runs the whole scenario in plain MuJoCo.  A guide "
+                "with a curved fault (bump, bend, ramp, random, profile) is a window in the prototype, rebuilt "
+                "every control tick, which a file cannot hold: the file has its boxes as placed at t = 0 "
+                "(lengthened while the rollers' paths stay on them) and the whole face as visual geoms, and "
+                "says until when plain MuJoCo keeps the container on its guides.")
     p.add_argument("--config", metavar="FILE", help="TOML file overriding the built-in defaults")
     p.add_argument("--out", metavar="FILE", required=True, help="MJCF file to write (e.g. models/hoist.xml)")
 
