@@ -39,7 +39,7 @@ def peaks(cfg) -> tuple[float, float, int, list[str]]:
         res = cosim.run(cfg, "none", plant_kind=plant)
         out[plant] = (impact_peak(res["t"], res["acc"], cfg), res.meta)
     meta = out["prototype"][1]
-    warn = [w for w in meta.get("face_warnings", [])]
+    warn = list(meta["events"].get("face_unresolved", []))
     return out["prototype"][0], out["analytic"][0], len(meta["events"]["brief_losses"]), warn
 
 
@@ -52,7 +52,8 @@ def main() -> None:
     if args.configs:
         cases = {path: load_config(path) for path in args.configs}
     else:
-        cases = {name: config_from_dict({"faults": [{"position": 8.5, **f}], "scenario": {"duration": 2.0}})
+        cases = {name: config_from_dict({"faults": [f if "start" in f else {"position": 8.5, **f}],
+                                         "scenario": {"duration": 2.0}})
                  for name, f in CASES.items()}
     print(f"{'fault':32s} " + " ".join(f"{'tick ' + format(t * 1e3, 'g') + ' ms: P / A (ratio) bounces':>44s}"
                                        for t in ticks))

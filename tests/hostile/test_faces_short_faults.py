@@ -136,7 +136,7 @@ def test_prototype_rim_follows_a_brute_force_envelope_over_bump_random_step_and_
     {"kind": "step", "height": -0.0003, "position": 8.5},
 ])
 def test_a_fault_the_tick_cannot_resolve_is_warned_about(fault):
-    """A 0.5 mm x 20 mm bump (its crest lasts 2.3 ticks at 9 m/s; 11 % low against a 0.25 ms tick), waves of
+    """A 0.5 mm x 20 mm bump (its crest lasts 1.9 ticks at 9 m/s; 11 % low against a 0.25 ms tick), waves of
     2 cm, a 0.3 mm step away from the rollers (its arc: 1 tick): one warning line naming the fault and the
     control period that resolves it."""
     (_, meta), _ = _peaks([fault])
