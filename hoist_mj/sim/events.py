@@ -35,7 +35,7 @@ class Events:
     energy_runaway_time_s       s      first time the energy crossed the runaway line (``None``: never)
     max_lateral_energy_time_s   s      time of ``max_lateral_energy_j``
     face_unresolved             -      faults whose roller path the guide faces follow too coarsely
-                                       (prototype: ``hoist_mj.sim.guide_faces.unresolved_faults``)
+                                       (prototype: ``hoist_mj.sim.resolution``)
     ==========================  =====  ============================================================
 
     On the analytic model the bilateral roller spring never leaves its guide:

@@ -23,9 +23,10 @@ from hoist_mj.model.motion import HoistCycle
 from hoist_mj.model.params import Config
 from hoist_mj.sim.contact import SHOES
 from hoist_mj.sim.events import Events, detect_events
-from hoist_mj.sim.guide_faces import GuideWindow, face_layout, unresolved_faults
+from hoist_mj.sim.guide_faces import GuideWindow, face_layout
 from hoist_mj.sim.plant import SIGNAL_UNITS, PlantReadings, open_loop
 from hoist_mj.sim.prototype_model import build_spec, contact_stiffness_from, start_state
+from hoist_mj.sim.resolution import unresolved_faults
 from hoist_mj.sim.signals import SimResult
 
 #: Warnings after which MuJoCo has reset the state: the run is garbage.
@@ -262,7 +263,7 @@ class Prototype:
 
     def events(self, signals: dict) -> Events:
         """Contact losses, end-stop hits and energy runaway of a run with these recorded signals, and the
-        faults its guide faces follow too coarsely (``guide_faces.unresolved_faults``)."""
+        faults its guide faces follow too coarsely (``resolution.unresolved_faults``)."""
         return dataclasses.replace(detect_events(signals, self.config), face_unresolved=self.face_unresolved)
 
 

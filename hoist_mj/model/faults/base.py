@@ -94,7 +94,7 @@ class Fault:
         return None
 
     #: Fewest control ticks the roller-path event of this kind (:meth:`event_length`) must last for the
-    #: co-simulation to resolve it (measured per kind: ``hoist_mj.sim.guide_faces.unresolved_faults``).
+    #: co-simulation to resolve it (measured per kind: :mod:`hoist_mj.sim.resolution`).
     event_ticks: ClassVar[float] = 2.0
 
     def event_length(self, R: float) -> float | None:
