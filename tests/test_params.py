@@ -51,8 +51,12 @@ def test_geometry_and_choice_checks():
         Scenario(physics_timestep=0.0003)
     with pytest.raises(ValueError, match=r"faults\[0\] \(step\): Step.height = 0.2 m"):
         with_overrides(default_config(), {"fault.height": 0.2})
-    with pytest.raises(ValueError, match=r"faults\[0\] \(step\): Step.position"):
-        with_overrides(default_config(), {"fault.position": 1.0})
+    # A step between the rollers at t = 0 is met by the lower ones (both plants start at rest on the faces
+    # under them); one below every roller is never met.
+    with_overrides(default_config(), {"fault.position": 1.0})
+    with pytest.raises(ValueError, match=r"faults\[0\] \(step\): Step.position puts the fault from -10.0 to -10.0 m, "
+                                         r"below the lower rollers"):
+        with_overrides(default_config(), {"fault.position": -10.0})
 
 
 def test_toml_round_trip(tmp_path):
