@@ -66,6 +66,8 @@ def unresolved_faults(config: Config, tolerance: float = RESOLUTION_TOLERANCE,
         for n_f, (i, f) in enumerate(prof.faults):
             label = f"faults[{i}] ({f.kind}) on guide {side}"
             z0, z1 = extents[n_f]
+            if np.all(cycle.time_at(np.array([z0 - dz for _, dz in rollers])) >= scenario.duration):
+                continue  # the run ends before a roller gets there
             # Travel in one tick where the rollers meet it (a trapezoid meets some faults slowly).
             times = np.clip(cycle.time_at(np.array([0.5 * (z0 + z1) - dz for _, dz in rollers])), 0.0,
                             scenario.duration)

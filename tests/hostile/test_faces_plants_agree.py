@@ -6,11 +6,12 @@ the rollers at t = 0), on either guide, one to three at a time.  Each is either 
 names what is allowed, or run on the MuJoCo prototype (compiled engine) and the analytic model, whose
 first-impact peaks must then agree:
 
-    |P - A| <= 10 % of the larger + 1e-4 m/s^2
+    |P - A| <= 10 % of the larger + 1e-3 m/s^2
 
-(measured over 200 draws: the worst resolved one 7 %, a 3 mm needle bend whose crest lasts 5 ticks; the
-1e-4 m/s^2 is the floor of a fault the roller bridges, a dent shorter than its footprint, whose peaks are
-~1e-9 m/s^2 on both).  Where the plants differ by design the check says why instead:
+(measured over 300 draws: every compared pair within 4.2 %; a 3.4 mm x 3.2 mm bend, its crest 5 ticks
+long, reads 8.6 % apart at 1 ms in a run of its own.  The floor, 1/500 of the default step's peak, is
+where faults of micrometres compete with the plants' own residual motion: a 10 um ramp reads 2e-4 against
+4e-4 m/s^2).  Where the plants differ by design the check says why instead:
 
 * a **gap**: the prototype's 1 kg rim dips into the open joint and strikes its far edge; the analytic
   model has no rim mass (and for a gap narrower than a tick's travel sees no dip at all).  Believe the
