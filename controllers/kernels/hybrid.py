@@ -13,8 +13,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers.kernels import OBS_DEFLECTION, OBS_DEFLECTION_RATE, OBS_V, OBS_VR, law_kernel
+from hoist_kernels.parts import OBS_DEFLECTION, OBS_DEFLECTION_RATE, OBS_V, OBS_VR, law_kernel
 from hoist_mj.kernels import mr_damper as damper_kernels
+from hoist_mj.model import mr_damper as mr_damper_model
 
 _NEG_SIDE, _COEFFS = 3, 7
 
@@ -22,7 +23,7 @@ _NEG_SIDE, _COEFFS = 3, 7
 def params(alpha: float, gain: float, i_off: float, neg_side) -> np.ndarray:
     """The parameter array of :func:`hybrid`."""
     return np.concatenate([[alpha, gain, i_off], np.asarray(neg_side, dtype=np.float64),
-                           damper_kernels.coefficients()])
+                           mr_damper_model.compiled_coefficients()])
 
 
 @law_kernel

@@ -7,9 +7,11 @@ order without fastmath, and ``math.tanh`` is the C library's in both), so they
 agree to the last bit.  Units: stroke m, stroke rate m/s, current A, force N.
 
 The identified coefficients (Table 3 of the source paper, in
-:mod:`hoist_mj.model.mr_damper`) reach the kernels as an array,
-:func:`coefficients`, built at run time from that module: editing the model
-there changes the compiled path too, with no stale constant in a cache.
+:mod:`hoist_mj.model.mr_damper`) reach the kernels as an array built at run
+time from that module (``mr_damper.compiled_coefficients()``, packed by
+:func:`coefficients`): editing the model there changes the compiled path too,
+with no stale constant in a cache.  The kernel layer imports nothing of the
+model: the model hands its numbers down.
 """
 
 from __future__ import annotations
@@ -19,8 +21,7 @@ import math
 import numpy as np
 from numba import types
 
-from hoist_mj.kernels.cache import kernel_jit
-from hoist_mj.model import mr_damper as _model
+from hoist_kernels.cache import kernel_jit
 
 # Positions in the coefficient array.
 LO_FY1, LO_FY0, LO_A1, LO_A2, LO_C1, LO_C0, LO_K, LO_F01, LO_F00 = range(9)
@@ -29,14 +30,14 @@ I_MIN, I_BRANCH, I_MAX, M_TO_MM = range(21, 25)
 N_COEFFICIENTS = 25
 
 
-def coefficients() -> np.ndarray:
-    """The model's coefficients in the kernels' order (float64, ``N_COEFFICIENTS``), read from ``mr_damper``."""
-    lo, hi = _model._LO, _model._HI
+def coefficients(lo: dict, hi: dict, i_min: float, i_branch: float, i_max: float, m_to_mm: float) -> np.ndarray:
+    """The two branches ``lo``, ``hi`` (as ``hoist_mj.model.mr_damper.LOWER_BRANCH``, ``UPPER_BRANCH``), the
+    current limits (A) and the stroke scale, in the kernels' order (float64, ``N_COEFFICIENTS``)."""
     out = np.array([lo["fy"][0], lo["fy"][1], lo["a1"], lo["a2"], lo["c"][0], lo["c"][1], lo["k"], lo["f0"][0],
                     lo["f0"][1],
                     hi["fy"][0], hi["fy"][1], hi["fy"][2], hi["a1"], hi["a2"], hi["c"][0], hi["c"][1], hi["c"][2],
                     hi["k"], hi["f0"][0], hi["f0"][1], hi["f0"][2],
-                    _model.I_MIN, _model.I_BRANCH, _model.I_MAX, _model._M_TO_MM], dtype=np.float64)
+                    i_min, i_branch, i_max, m_to_mm], dtype=np.float64)
     assert out.shape == (N_COEFFICIENTS,)
     return out
 

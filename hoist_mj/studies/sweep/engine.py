@@ -31,17 +31,15 @@ import concurrent.futures as cf
 import contextlib
 import os
 import socket
-import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from tqdm import tqdm
-
 from hoist_mj.errors import OutputError
 from hoist_mj.model.config_io import config_from_dict, with_overrides
+from hoist_mj.progress import advance, progress_bar
 from hoist_mj.studies.sweep import folder, store
 from hoist_mj.studies.sweep.cases import Case, code_version
 from hoist_mj.studies.sweep.events import run_warnings, warning_text
@@ -115,28 +113,6 @@ def baseline_reductions(cases: Sequence[Case], records: dict[str, dict]) -> dict
         if r and r["status"] != "failed" and b is not None:
             out[c.key] = reductions(r["metrics"], b)
     return out
-
-
-# --------------------------------------------------------------------------- progress
-def progress_bar(label: str, total: int, done: int = 0, *, enabled: bool = True, stream=None) -> tqdm:
-    """``label |####      | 12/40 cases, 1 failed [00:10<00:25]`` on stderr, drawn only on a terminal.
-
-    ``done`` cases (resumed) count towards the bar but not towards the rate,
-    so the time left is extrapolated from the cases run in this session.
-    A ``stream`` given explicitly is always drawn on (tests).
-    """
-    disable = (not enabled) or (None if stream is None else False)  # None: tqdm's own "only on a tty"
-    bar = tqdm(total=total, initial=done, desc=label, unit="case", file=stream if stream is not None else sys.stderr,
-               disable=disable, dynamic_ncols=True, smoothing=0.0, postfix="0 failed",
-               bar_format="{desc} |{bar}| {n_fmt}/{total_fmt} cases{postfix} [{elapsed}<{remaining}]")
-    bar.failed = 0
-    return bar
-
-
-def _advance(bar: tqdm, failed: bool) -> None:
-    bar.failed += int(failed)
-    bar.set_postfix_str(f"{bar.failed} failed", refresh=False)
-    bar.update(1)
 
 
 # --------------------------------------------------------------------------- the sweep
@@ -232,7 +208,7 @@ def _run(cases: list[Case], out: Path, spec: ExecutorSpec, records: dict[str, di
     csv_path, json_path = out / store.RESULTS, out / store.MANIFEST
     manifest.update(executor=spec.describe(), cases=len(cases), results=str(csv_path))
     # sweep.json first, then the table: "running" claims no row count, so the two agree at every instant.
-    store.write_json_atomic(json_path, {**manifest, "status": "running"})
+    store.write_json(json_path, {**manifest, "status": "running"})
     # Start the streaming table from the records on disk: a row whose record never landed disappears here.
     store.write_csv(csv_path, header, (store.csv_row(records[c.key], grid_keys) for c in cases if c.key in records))
     bar = progress_bar(f"{label} ({spec.describe()})", len(cases), len(skipped), enabled=progress)
@@ -241,11 +217,12 @@ def _run(cases: list[Case], out: Path, spec: ExecutorSpec, records: dict[str, di
     table = store.RowAppender(csv_path)
 
     def record(rec: dict) -> None:
-        store.write_json_atomic(out / store.CASES / f"{rec['key']}.json", rec)  # the record first: resume trusts it
+        rec = store.record_as_stored(rec)  # the same record whether just run or read back on resume
+        store.write_json(out / store.CASES / f"{rec['key']}.json", rec)  # the record first: resume trusts it
         table.append(store.csv_row(rec, grid_keys))
         records[rec["key"]] = rec
         executed.append(rec["key"])
-        _advance(bar, failed=rec["status"] == "failed")
+        advance(bar, failed=rec["status"] == "failed")
 
     try:
         restarts = 0
@@ -286,7 +263,7 @@ def _run(cases: list[Case], out: Path, spec: ExecutorSpec, records: dict[str, di
         # After the table's last row: "interrupted" with exactly the rows it holds (counted on
         # disk: the interruption may have landed between a row's write and its count).
         with contextlib.suppress(Exception):
-            store.write_json_atomic(json_path, {**manifest, "status": "interrupted",
+            store.write_json(json_path, {**manifest, "status": "interrupted",
                                                 "done": len(store.result_keys(out))})
         raise
     finally:
@@ -303,5 +280,5 @@ def _run(cases: list[Case], out: Path, spec: ExecutorSpec, records: dict[str, di
                     wall_time_s=wall, cases_per_s=len(executed) / wall if wall > 0 else float("nan"),
                     results_sha256=sha)
     # After the final table: a "complete" sweep.json always describes the table on disk.
-    store.write_json_atomic(json_path, manifest)
+    store.write_json(json_path, manifest)
     return result
