@@ -176,8 +176,10 @@ def test_cli_prints_the_warning_and_strict_exits_3(tmp_path):
 def test_random_waves_too_short_to_sample_are_refused_in_one_line(tmp_path):
     """0.5 mm waves over 490 m would need more face samples than a guide holds: refused before any run,
     naming the fault, its field, value, unit and the limit (not 4 minutes of spline building)."""
-    with pytest.raises(ParameterError, match=r"faults\[0\] \(random\): RandomIrregularity.wavelength_min = "
-                                             r"0.0005 m is invalid: allowed >= 0.00\d+ m over its 490 m"):
+    # Two bounds apply: the face samples a guide holds (a few mm here) and the spline's build time
+    # (random_profile.MAX_SPLINE_POINTS: >= 0.098 m over 490 m); the stricter one speaks.
+    with pytest.raises(ParameterError, match=r"faults\[0\]: RandomIrregularity.wavelength_min = "
+                                             r"0.0005 m is invalid: allowed >= 0.098 m for this 490 m stretch"):
         config_from_dict({"faults": [{"kind": "random", "rms": 0.001, "wavelength_min": 0.0005,
                                       "start": 10.0, "end": 500.0}]})
     res = _cli(tmp_path, '[[faults]]\nkind = "random"\nwavelength_min = 0.0005\nstart = 10.0\nend = 500.0\n')
