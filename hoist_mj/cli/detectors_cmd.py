@@ -26,7 +26,7 @@ def add_detectors_arguments(p) -> None:
 
 def cmd_detectors(args) -> int:
     from hoist_mj.studies.detectors import board_markdown, run_detectors
-    from hoist_mj.studies.detectors.base import REGISTRY, load_user_detector
+    from hoist_mj.studies.detectors.registry import REGISTRY, load_user_detector
     from hoist_mj.views import detector_figures
 
     if getattr(args, "config", None):

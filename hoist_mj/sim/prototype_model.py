@@ -38,9 +38,17 @@ import numpy as np
 
 from hoist_mj.errors import ParameterError
 from hoist_mj.io_safe import check_out_file, write_text
-from hoist_mj.model.guide import SHOE_SIDES, SIDE_SIGN, guide_extent, shoe_heights
+from hoist_mj.model.guide import (
+    SHOE_SIDES,
+    SIDE_SIGN,
+    guide_extent,
+    guide_profiles,
+    shoe_excitation,
+    shoe_heights,
+)
 from hoist_mj.model.motion import HoistCycle
 from hoist_mj.model.params import Config, check_config, value_error
+from hoist_mj.model.statespace import deflection_matrix, equilibrium
 from hoist_mj.sim.contact import SHOES
 from hoist_mj.sim.guide_faces import face_layout, fixed_geom, window_geom
 from hoist_mj.sim.modes import MAX_STEP_OMEGA, check_time_step  # noqa: F401  (MAX_STEP_OMEGA: kept importable here)
@@ -83,25 +91,23 @@ def check_geometry(config: Config) -> None:
 
 
 # ----------------------------------------------------------------- parts
-def add_guides(spec: mujoco.MjSpec, config: Config, segment_length: float | None = None) -> dict[int, list[str]]:
+def add_guides(spec: mujoco.MjSpec, config: Config) -> dict[int, list[str]]:
     """Guides A (at -x) and B (at +x) built from their profiles; returns, per shoe, the face geoms its roller touches.
 
-    Each face is its profile's polyline as boxes (:mod:`hoist_mj.sim.guide_faces`):
-    one box per flat stretch, split only at an edge, chords of at most
-    ``segment_length`` where the face is curved.  A face with a joint that is
-    not an edge (any curved face), or with many boxes, gets a window instead: a
-    pool of boxes per roller that ``GuideWindow`` fills before each tick.
+    Each face is cut at its edges into pieces (:mod:`hoist_mj.sim.guide_faces`).
+    A face of a few flat pieces is one box per piece, fixed; any other face gets
+    a window: a pool of boxes per roller that ``GuideWindow`` fills before each
+    tick, one per piece in reach, built from the roller-centre envelope.
 
     Why boxes: a sphere against a box gives one contact with exact
-    circle-over-edge geometry, so a step, a gap and a ramp are exact, and a
-    chord's error on a curve is its sagitta (``L^2 / (8 rho)``: 0.02 um for a
-    25 mm chord on a 5 m, 8 mm bend).  A height field was tried and rejected:
-    its prism contacts (several per roller, depth from the convex solver) gave a
-    roller pressed with 4 kN on a flat field a +-290 N (7 %) ripple at 20 mm
-    cells and lost the roller at 5 mm cells.  Why a window, and the chord
-    length: the convergence study in ``models/VALIDATION.md``.
+    circle-over-edge geometry, so a step and a gap are exact, and a box whose
+    face is one roller radius off the envelope's secant puts the roller centre
+    on the envelope.  A height field was tried and rejected: its prism contacts
+    (several per roller, depth from the convex solver) gave a roller pressed
+    with 4 kN on a flat field a +-290 N (7 %) ripple at 20 mm cells and lost
+    the roller at 5 mm cells.  Why a window: ``models/VALIDATION.md``.
     """
-    layout = face_layout(config, segment_length)
+    layout = face_layout(config)
     faces: dict[int, list[str]] = {i: [] for i in SHOES}
     for side in ("A", "B"):
         body = spec.worldbody.add_body(name=f"guide_{side.lower()}", childclass="hoist")
@@ -221,21 +227,20 @@ def contact_stiffness_from(model: mujoco.MjModel, geom: str, timestep: float) ->
 
 
 # ----------------------------------------------------------------- assembly
-def build_spec(config: Config, scene: bool = False, segment_length: float | None = None) -> mujoco.MjSpec:
+def build_spec(config: Config, scene: bool = False) -> mujoco.MjSpec:
     """The model as an :class:`mujoco.MjSpec` with every number from ``config``.
 
     Parameters
     ----------
     config : hoist, faults and scenario.
     scene : wrap it in ``models/scene.xml`` (lights, cameras, shaft walls).
-    segment_length : longest chord of a curved guide face (m; default ``guide_faces.SEGMENT_LENGTH``).
     """
     check_geometry(config)
     hoist, fault, scenario = config
     R = hoist.roller_radius
     spec = mujoco.MjSpec.from_file(str(BASE_XML))
     spec.option.timestep = scenario.physics_timestep
-    faces = add_guides(spec, config, segment_length)
+    faces = add_guides(spec, config)
 
     cont = spec.body("container")
     cont.mass = hoist.m
@@ -278,15 +283,49 @@ def build_spec(config: Config, scene: bool = False, segment_length: float | None
     drive.gainprm[0] = kv
     drive.biasprm[2] = -kv
 
-    nq = len(spec.joints)  # every joint is a slide or hinge: one coordinate each
-    qpos, qvel = np.zeros(nq), np.zeros(nq)
-    qpos[0] = scenario.start_height
-    v0 = float(HoistCycle(scenario).speed(0.0))  # a trapezoid starts from rest
-    qvel[0] = v0
+    qpos, qvel = rest_state(spec.compile(), config, k_t)
+    v0 = float(qvel[0])
     spec.add_key(name="rest", qpos=qpos, qvel=qvel, ctrl=np.array([v0, 0.0, 0.0, 0.0, 0.0]))
     # Every mode of the plant as built, at its rest keyframe (not a list of expected ones), against the step.
     check_time_step(spec.compile(), config)
     return _in_scene(spec, config) if scene else spec
+
+
+def start_state(config: Config) -> np.ndarray:
+    """The analytic state (12,) both plants start from: rest on the faces under the rollers at t = 0."""
+    hoist, _, scenario = config
+    x_r, xd_r = (a[0] for a in shoe_excitation(np.array([0.0]), hoist, scenario))
+    return equilibrium(hoist, x_r, xd_r)
+
+
+def rest_state(model: mujoco.MjModel, config: Config, k_t: float) -> tuple[np.ndarray, np.ndarray]:
+    """``qpos``, ``qvel`` of the plant at rest on the guide faces under its rollers at t = 0.
+
+    On an undisturbed guide: everything at zero but the hoist's height and speed.  Where a fault already
+    lies under a roller (a survey from 0 m), the analytic model's equilibrium on those faces
+    (:func:`hoist_mj.model.statespace.equilibrium`), so both plants start from the same state: container
+    and pitch, each buffer's deflection, and each tyre compressed by the change of its roller's force
+    (the rim contact takes the rest, ``1/k_r = 1/k_t + 1/K_c``).
+    """
+    hoist, _, scenario = config
+    qpos, qvel = np.zeros(model.nq), np.zeros(model.nv)
+    qpos[0] = scenario.start_height
+    qvel[0] = float(HoistCycle(scenario).speed(0.0))  # a trapezoid starts from rest
+    x_r, xd_r = (a[0] for a in shoe_excitation(np.array([0.0]), hoist, scenario))
+    if not (np.any(x_r) or np.any(xd_r)):
+        return qpos, qvel
+    X = start_state(config)
+    q, qd = X[:6], X[6:]
+    S = deflection_matrix(hoist)
+    adr = lambda name: int(model.joint(name).qposadr[0])  # noqa: E731  (1-dof joints: qpos = qvel address)
+    for name, v, rate in (("x_c", q[0], qd[0]), ("theta", q[1], qd[1])):
+        qpos[adr(name)], qvel[adr(name)] = v, rate
+    for k, (i, side) in enumerate(zip(SHOES, SHOE_SIDES, strict=True)):
+        s = SIDE_SIGN[side]
+        qpos[adr(f"shoe_{i}")], qvel[adr(f"shoe_{i}")] = S[k] @ q, S[k] @ qd
+        qpos[adr(f"tyre_{i}")] = hoist.k_r * s * (x_r[k] - q[2 + k]) / k_t
+        qvel[adr(f"tyre_{i}")] = hoist.k_r * s * (xd_r[k] - qd[2 + k]) / k_t
+    return qpos, qvel
 
 
 def _contact_stiffness(model: mujoco.MjModel, config: Config) -> float:
@@ -354,9 +393,120 @@ EXPORT_HEADER = """<!-- Generated by `hoist-mj export-model` from the parameters
 """
 
 
+#: Heading of the note in a model whose guides are a window (see :func:`window_note`).
+WINDOW_NOTE = """<!-- Guide {sides}: a window in the prototype.  The prototype rebuilds these guide faces every control
+     tick from the roller-centre envelope (hoist_mj.sim.guide_faces.GuideWindow: a few boxes per roller, moved
+     along its guide), which a model file cannot do.  This file holds the window's boxes as they stand at
+     t = 0, each lengthened along its face while the roller's path stays on it: stepped in plain MuJoCo
+     (keyframe "rest", ctrl as in it) the container stays on its guides until t = {hold:.4g} s{why}; later
+     its rollers run off those boxes and the container drifts.  The whole face is drawn as visual geoms
+     (guide_a_face_*, guide_b_face_*) that touch nothing.  Run the plant with hoist-mj to go further. -->
+"""
+#: Most visual chords drawn per guide in an exported model (a long irregular guide is drawn coarser).
+EXPORT_MAX_VISUAL_CHORDS = 4000
+#: A roller's path departs from the straight face of a lengthened export box by at most this (m).
+EXPORT_HOLD_TOLERANCE = 1e-5
+
+
 def model_xml(config: Config) -> str:
-    """The MJCF text of the prototype for ``config`` (what :func:`export_xml` writes)."""
-    return EXPORT_HEADER + build_spec(config).to_xml()
+    """The MJCF text of the prototype for ``config`` (what :func:`export_xml` writes).
+
+    A guide with curved faults is a window in the prototype (:mod:`hoist_mj.sim.guide_faces`): the file
+    then holds its boxes as placed for t = 0, lengthened while the rollers' paths stay on them, the
+    whole face as visual geoms, and a note saying until when plain MuJoCo keeps the container on its
+    guides (:func:`exported_hold`).
+    """
+    spec = build_spec(config)
+    layout = face_layout(config)
+    if not any(layout.windowed.values()):
+        return EXPORT_HEADER + spec.to_xml()
+    hold, why = _bake_window(spec, config, layout)
+    _add_visual_faces(spec, config)
+    sides = " and ".join(s for s in ("A", "B") if layout.windowed[s])
+    return EXPORT_HEADER + WINDOW_NOTE.format(sides=sides, hold=hold, why=why) + spec.to_xml()
+
+
+def exported_hold(config: Config) -> float | None:
+    """Until when (s) plain MuJoCo keeps the container of an exported model on its guides, or ``None``
+    when its guides are fixed boxes (then for the whole run)."""
+    layout = face_layout(config)
+    if not any(layout.windowed.values()):
+        return None
+    return _bake_window(build_spec(config), config, layout)[0]
+
+
+def _bake_window(spec: mujoco.MjSpec, config: Config, layout) -> tuple[float, str]:
+    """Give each window box of ``spec`` its pose for tick 0, a curved piece's box lengthened along its face
+    over the ticks its roller's path stays on it; returns until when (s) every roller stays on its boxes,
+    and why it stops there."""
+    from hoist_mj.model.guide import tick_envelope
+    from hoist_mj.sim.guide_faces import GuideWindow, tilted_boxes
+
+    hoist, _, scenario = config
+    model = spec.compile()
+    window = GuideWindow(model, config, layout)
+    pos, quat, size = (a[0].copy() for a in (window.poses_at_tick(0).pos, window.poses_at_tick(0).quat,
+                                             window.poses_at_tick(0).size))
+    y_t, _ = tick_envelope(hoist, scenario)
+    z_nodes, dt, R = window.z_nodes, scenario.control_period, hoist.roller_radius
+    hold_ticks = scenario.n_ticks
+    for r in window.rollers:
+        pieces = layout.pieces[r.side]
+        z = z_nodes + r.dz
+        y = y_t[:, r.shoe - 1] * SIDE_SIGN[r.side]  # into the roller
+        j = next(k for k, p in enumerate(pieces) if p.lo <= z[0] < p.hi or (p.lo < z[0] <= p.hi))
+        piece = pieces[j]
+        # The straight path of tick 0; the roller stays on its box while its envelope does.
+        slope = (y[1] - y[0]) / (z[1] - z[0])
+        off = np.abs(y - (y[0] + slope * (z - z[0])))
+        k = int(np.argmax(off > EXPORT_HOLD_TOLERANCE)) if np.any(off > EXPORT_HOLD_TOLERANCE) else len(z) - 1
+        hold_ticks = min(hold_ticks, max(k - 1, 0))
+        if piece.flat:  # its box is the whole flat piece already
+            continue
+        end = min(float(z[max(k, 1)]), piece.hi)
+        slot = r.first + j % r.slots
+        # The face of that box, lengthened: one radius off the path, from the start to ``end``.
+        t = np.array([1.0, slope]) / np.hypot(1.0, slope)
+        n = np.array([-t[1], t[0]])
+        a = np.array([z[0], y[0] + R]) - R * n - MARGIN_EXPORT * t
+        b = np.array([end, y[0] + slope * (end - z[0]) + R]) - R * n + MARGIN_EXPORT * t
+        if b[0] > piece.hi:
+            b = a + (piece.hi - a[0]) / (b[0] - a[0]) * (b - a)
+        p_, q_, s_ = tilted_boxes(np.array([a[0]]), np.array([a[1]]), np.array([b[0]]), np.array([b[1]]),
+                                  r.side, 0.5 * hoist.guide_span, R)
+        pos[slot], quat[slot], size[slot] = p_[0], q_[0], s_[0]
+    names = [model.geom(int(g)).name for g in window.ids]
+    for name, p_, q_, s_ in zip(names, pos, quat, size):
+        g = spec.geom(name)
+        g.pos, g.quat, g.size = p_, q_, s_
+    hold = hold_ticks * dt
+    why = " (the end of the run)" if hold_ticks >= scenario.n_ticks else (
+        ", when the first roller meets a change of its face")
+    return hold, why
+
+
+#: Length (m) an exported box runs past the roller's path at either end.
+MARGIN_EXPORT = 0.01
+
+
+def _add_visual_faces(spec: mujoco.MjSpec, config: Config) -> None:
+    """Each guide's whole face as thin visual boxes (chords; touch nothing), guide_a_face_0, ..."""
+    from hoist_mj.sim.guide_faces import DRAW_SEGMENT, face_boxes
+
+    hoist, _, scenario = config
+    z_lo, z_hi = guide_extent(config)
+    profs = guide_profiles(hoist, scenario)
+    seg = max(DRAW_SEGMENT, (z_hi - z_lo) / EXPORT_MAX_VISUAL_CHORDS)
+    for side in ("A", "B"):
+        chords = profs[side].chords(z_lo, z_hi, seg)
+        boxes = face_boxes(chords, side, 0.5 * hoist.guide_span, 0.01)
+        body = spec.body(f"guide_{side.lower()}")
+        for j in range(len(boxes)):
+            geom = body.add_geom(spec.find_default("visual"), name=f"guide_{side.lower()}_face_{j}",
+                                 type=mujoco.mjtGeom.mjGEOM_BOX, size=boxes.size[j], pos=boxes.pos[j],
+                                 rgba=[0.55, 0.55, 0.6, 1.0])
+            if boxes.quat[j][0] != 1.0:
+                geom.quat = boxes.quat[j]
 
 
 def export_xml(config: Config, path: str | Path) -> Path:

@@ -7,10 +7,10 @@ and the Hub's viewer find both.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from hoist_mj import io_safe
+from hoist_mj.io_safe import dumps
 from hoist_mj.studies.dataset.spec import ALL_SPLITS, FAULT_KINDS
 
 
@@ -72,7 +72,7 @@ def card_text(m: dict) -> str:
               "upper pair; a positive stroke is compression.", "",
               "## The spec", "", f"From `{m['spec_file']}` (with `--n`, `--seed` applied), in normal form "
               "(every range `[low, high]`, every choice as weights):", "", "```json",
-              json.dumps(m["spec"], indent=1), "```", "",
+              dumps(m["spec"], indent=1), "```", "",
               "## Generation", ""]
     lines += _table(["started (UTC)", "executor", "samples run", "wall time (s)", "samples/min", "engines"],
                     [[s["started"], s["executor"], s["samples_run"], f"{s['wall_time_s']:.1f}",

@@ -39,8 +39,7 @@ import numpy as np
 from hoist_mj.errors import ParameterError
 from hoist_mj.model.damper_dynamics import DamperDynamicsParams
 from hoist_mj.model.faults import Fault
-from hoist_mj.model.motion import HoistCycle
-from hoist_mj.model.params import Config, HoistParams, Scenario, check_config
+from hoist_mj.model.params import Config, HoistParams, check_config
 from hoist_mj.model.sensors import SensorParams
 from hoist_mj.studies.dataset.spec import (
     DISPLACING_KINDS,
@@ -52,29 +51,14 @@ from hoist_mj.studies.dataset.spec import (
     SPLITS,
     START_MARGIN,
     DatasetSpec,
+    covered_distance,
+    segment_scenario,
 )
 
 #: The sections whose keys become one sampled parameter each (a ``samples`` column ``<section>_<key>``).
 PARAMETER_SECTIONS = ("segment", "motion", "hoist", "sensors", "damper")
 #: Sensor-noise seeds are drawn below this bound (``SensorParams.seed`` is any integer >= 0).
 SENSOR_SEED_BOUND = 2**31
-
-
-def _scenario(profile: str, speed: float, acceleration: float, deceleration: float, travel: float, duration: float,
-              start_height: float = 0.0, **kw) -> Scenario:
-    return Scenario(speed=speed, duration=duration, profile=profile, acceleration=acceleration,
-                    deceleration=deceleration, travel=travel, start_height=start_height, **kw)
-
-
-def covered_distance(profile: str, speed: float, acceleration: float, deceleration: float, travel: float,
-                     duration: float, t: float) -> float:
-    """Distance (m) the centre of mass has risen by time ``t`` (s) of a segment of ``duration`` (s).
-
-    It grows with the speed, the acceleration, the deceleration and the
-    travel, so the spec's lowest values give its shortest segment.
-    """
-    sc = _scenario(profile, speed, acceleration, deceleration, travel, duration, faults=())
-    return float(HoistCycle(sc).height(t)) - sc.start_height
 
 
 @dataclass(frozen=True)
@@ -149,7 +133,7 @@ def draw_sample(spec: DatasetSpec, index: int) -> SampleDraw:
     sensors = SensorParams(seed=params["sensors_seed"], **{p[1]: params[f"sensors_{p[1]}"] for p in SCHEMA
                                                            if p[0] == "sensors"})
     damper = DamperDynamicsParams(**{p[1]: params[f"damper_{p[1]}"] for p in SCHEMA if p[0] == "damper"})
-    scenario = _scenario(params["motion_profile"], params["motion_speed"], params["motion_acceleration"],
+    scenario = segment_scenario(params["motion_profile"], params["motion_speed"], params["motion_acceleration"],
                          params["motion_deceleration"], params["motion_travel"], params["segment_duration"],
                          start_height=params["segment_start_height"], faults=faults, damper=damper, sensors=sensors)
     config = Config(hoist, faults, scenario)

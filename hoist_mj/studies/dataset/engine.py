@@ -47,11 +47,11 @@ import pyarrow.parquet as pq
 import hoist_mj
 from hoist_mj import io_safe
 from hoist_mj.errors import OutputError, ParameterError
+from hoist_mj.progress import progress_bar
 from hoist_mj.studies.dataset import shards as sh
 from hoist_mj.studies.dataset.spec import ALL_SPLITS, FAULT_KINDS, FORMAT_VERSION, DatasetSpec
 from hoist_mj.studies.sweep import folder
 from hoist_mj.studies.sweep.cases import code_version
-from hoist_mj.studies.sweep.engine import progress_bar
 from hoist_mj.studies.sweep.executors import ExecutorSpec, SerialExecutor, executor, warm_up
 
 SAMPLES = "samples"
@@ -290,11 +290,7 @@ def _run_shards(spec, out, plan, pending, exec_spec, fingerprint, code, result, 
 
     def record(res: dict) -> None:
         path = out / SAMPLES / shard_name(res["index"], n_shards)
-        with io_safe.atomic_path(path) as tmp:
-            with open(tmp, "wb") as fh:
-                fh.write(res["data"])
-                fh.flush()
-                os.fsync(fh.fileno())  # on disk before the name points at it
+        io_safe.write_bytes(path, res["data"])  # on disk (fsync) before the name points at it
         result.ran.append(res["index"])
         facts.extend(res["facts"])
         bar.failed += len(res["failed"])

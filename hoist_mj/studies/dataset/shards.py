@@ -36,6 +36,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from hoist_mj.io_safe import dumps
 from hoist_mj.studies.dataset.draw import PARAMETER_SECTIONS, draw_sample, fault_label
 from hoist_mj.studies.dataset.record import CHANNEL_UNITS, RECORD_CHANNELS, record_channels
 from hoist_mj.studies.dataset.spec import SCHEMA, DatasetSpec
@@ -173,7 +174,7 @@ def shard_bytes(rows: list[dict], fingerprint: str, index: int, failed: list[dic
         else:
             columns.append(pa.array(values, type=f.type))
     meta = {META_FINGERPRINT: fingerprint.encode(), META_SHARD: str(index).encode(),
-            META_FAILED: json.dumps(failed, sort_keys=True).encode()}
+            META_FAILED: dumps(failed, sort_keys=True).encode()}
     table = pa.Table.from_arrays(columns, schema=sch.with_metadata(meta))
     buf = io.BytesIO()
     floats = [f.name for f in sch if pa.types.is_list(f.type) and f.name != "faults"]

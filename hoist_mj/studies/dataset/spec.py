@@ -58,16 +58,17 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import hashlib
-import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from hoist_mj.errors import ParameterError
+from hoist_mj.io_safe import dumps
 from hoist_mj.model.damper_dynamics import DamperDynamicsParams
 from hoist_mj.model.faults import Bend, Bump, Gap, Ramp, Step
-from hoist_mj.model.params import PROFILES, HoistParams
+from hoist_mj.model.motion import HoistCycle
+from hoist_mj.model.params import PROFILES, HoistParams, Scenario
 from hoist_mj.model.sensors import VELOCITY_SOURCES, SensorParams
 
 #: Bumped when the files a spec produces change layout: part of every dataset's fingerprint.
@@ -347,7 +348,7 @@ class DatasetSpec:
 
     def fingerprint(self, code: str) -> str:
         """Hash of the normal form, the file format and the simulation ``code``: a folder's identity."""
-        text = json.dumps({"spec": self.as_dict(), "format": FORMAT_VERSION, "code": code}, sort_keys=True,
+        text = dumps({"spec": self.as_dict(), "format": FORMAT_VERSION, "code": code}, sort_keys=True,
                           separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -554,8 +555,6 @@ def _check_models(spec: DatasetSpec, shifted: bool, label: str) -> None:
     count = vals["faults.count"][1]
     if count == 0:
         return
-    from hoist_mj.studies.dataset.draw import covered_distance
-
     duration, tail = vals["segment.duration"], vals["segment.tail"]
     if tail >= duration:
         raise ParameterError(f"{src}: segment.tail = {tail:g} s is invalid: allowed less than segment.duration "
@@ -592,3 +591,22 @@ def _prototype_warnings(spec: DatasetSpec, shifted: bool, label: str) -> list[st
                        f"flattens {kind}s shorter than about 50 mm today; lengths of {shortest:g} m and more keep "
                        "the labels true to the simulated face")
     return out
+
+
+# --------------------------------------------------------------------------- segments
+def segment_scenario(profile: str, speed: float, acceleration: float, deceleration: float, travel: float,
+                     duration: float, start_height: float = 0.0, **kw) -> Scenario:
+    """The scenario of one segment (SI units: m/s, m/s^2, m, s; ``kw`` passed to :class:`Scenario`)."""
+    return Scenario(speed=speed, duration=duration, profile=profile, acceleration=acceleration,
+                    deceleration=deceleration, travel=travel, start_height=start_height, **kw)
+
+
+def covered_distance(profile: str, speed: float, acceleration: float, deceleration: float, travel: float,
+                     duration: float, t: float) -> float:
+    """Distance (m) the centre of mass has risen by time ``t`` (s) of a segment of ``duration`` (s).
+
+    It grows with the speed, the acceleration, the deceleration and the
+    travel, so the spec's lowest values give its shortest segment.
+    """
+    sc = segment_scenario(profile, speed, acceleration, deceleration, travel, duration, faults=())
+    return float(HoistCycle(sc).height(t)) - sc.start_height

@@ -11,8 +11,9 @@
 The command is :mod:`hoist_mj.cli.detectors_cmd`, the figures :mod:`hoist_mj.views.detector_figures`.
 """
 
-from hoist_mj.studies.detectors.base import REGISTRY, as_detector, check_faults, make, register, unregister
+from hoist_mj.studies.detectors.base import as_detector, check_faults
 from hoist_mj.studies.detectors.leaderboard import board_markdown, run_detectors
+from hoist_mj.studies.detectors.registry import REGISTRY, make, register, unregister
 
 __all__ = ["REGISTRY", "as_detector", "board_markdown", "check_faults", "make", "register", "run_detectors",
            "unregister"]

@@ -18,7 +18,8 @@ from typing import Any
 from hoist_mj.errors import ParameterError, UserError
 from hoist_mj.studies.dataset.load import read_dataset_manifest, records, shard_paths
 from hoist_mj.studies.dataset.spec import ALL_SPLITS, FAULT_KINDS
-from hoist_mj.studies.detectors.base import REGISTRY, as_detector, check_faults, make
+from hoist_mj.studies.detectors.base import as_detector, check_faults
+from hoist_mj.studies.detectors.registry import REGISTRY, make
 from hoist_mj.studies.detectors.scoring import MATCH_TOLERANCE, Tally, size_edges
 
 DEFAULT_SPLITS = ("test", "shift")
@@ -43,7 +44,7 @@ def run_detectors(data: str | Path, names: Sequence[str] | None = None, extra: d
     Parameters
     ----------
     data : a folder written by ``hoist-mj dataset``.
-    names : registry names to run (default: every one in :data:`.base.REGISTRY`).
+    names : registry names to run (default: every one in :data:`.registry.REGISTRY`).
     extra : more detectors by name (callables or detector objects), e.g. a user's own.
     splits : the splits scored (default ``test`` and ``shift``).
     progress : called with a line as each stage starts.
