@@ -214,22 +214,23 @@ def test_a_full_disk_leaves_no_partial_shard_and_the_build_resumes(tmp_path, cle
     spec, reference = clean
     spec_file = write_spec(tmp_path)
     out = tmp_path / "out"
-    real = os.fsync
-    calls = {"n": 0}
+    from hoist_mj import io_safe
 
-    def full_after_first(fd):
-        calls["n"] += 1
-        if calls["n"] >= 2:  # the second shard's data: the disk is full
+    real = io_safe._fsync
+
+    def full_from_the_second_shard(tmp):
+        # Shards are written through io_safe (temporary name, fsync, rename): the second one finds the disk full.
+        if ".part-00001" in Path(tmp).name or "part-00001" in Path(tmp).name:
             raise OSError(errno.ENOSPC, "No space left on device")
-        real(fd)
+        real(tmp)
 
-    monkeypatch.setattr(dataset_engine.os, "fsync", full_after_first)
+    monkeypatch.setattr(io_safe, "_fsync", full_from_the_second_shard)
     assert main(["dataset", "--spec", str(spec_file), "--out", str(out), "--workers", "1"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "No space left on device" in err and "part-00001.parquet" in err, err
     assert sorted(p.name for p in (out / "samples").iterdir()) == ["part-00000.parquet"]  # no temporary either
     assert json.loads((out / "dataset.json").read_text())["status"] == "interrupted"
-    monkeypatch.setattr(dataset_engine.os, "fsync", real)
+    monkeypatch.setattr(io_safe, "_fsync", real)
     assert main(["dataset", "--spec", str(spec_file), "--out", str(out), "--workers", "1", "--resume"]) == 0
     assert dataset_bytes(out) == reference
 
