@@ -40,6 +40,8 @@ wall time; best of ``--repeat`` runs (the least disturbed by other load).
 * ``sweep``: ``scripts/bench_sweep.py`` (cases per second, serial vs 2 workers);
 * ``diagnose``: ``hoist-mj diagnose`` on a 500 m shaft recorded at 1 kHz (target: <= 10 s on one core),
   the diagnosis alone and the command's whole work (:func:`bench_diagnose`).
+* ``dataset``: ``scripts/bench_dataset.py`` (samples per minute of the default dataset spec, 10 s segments,
+  1 and 2 workers, the speed-up, and the time for 2000 samples here and 100 000 on 32 Dask workers).
 """
 
 from __future__ import annotations
@@ -313,6 +315,8 @@ def bench_diagnose(cfg: Config, repeat: int) -> dict:
     return {"diagnose_shaft_m": DIAGNOSE_LENGTH, "diagnose_samples": rec.n, "diagnose_true_faults": len(shaft.faults),
             "diagnose_found_faults": len(found["d"].faults), "diagnose_wall_s": wall,
             "diagnose_command_wall_s": wall_cmd}
+def bench_dataset(cfg: Config, repeat: int) -> dict:
+    return _script_module("bench_dataset").measure()
 
 
 BENCHMARKS: dict[str, Callable[[Config, int], dict]] = {
@@ -325,6 +329,7 @@ BENCHMARKS: dict[str, Callable[[Config, int], dict]] = {
     "fuzzy": bench_fuzzy,
     "sweep": bench_sweep,
     "diagnose": bench_diagnose,
+    "dataset": bench_dataset,
 }
 
 

@@ -15,7 +15,7 @@ import traceback
 from pathlib import Path
 
 from hoist_mj import __version__
-from hoist_mj.cli import diagnose_cmd
+from hoist_mj.cli import dataset_cmd, detectors_cmd, diagnose_cmd
 from hoist_mj.cli.common import EXIT_WARNINGS  # noqa: F401 (the names the command modules used to import from here)
 from hoist_mj.cli.common import common_args as _common
 from hoist_mj.cli.common import controller_names as _controller_names
@@ -315,13 +315,24 @@ def _benchmark_args(p) -> None:
 def cmd_export_model(args) -> int:
     from hoist_mj.sim.prototype_model import export_xml
 
-    path = export_xml(_config(args), args.out)
+    cfg = _config(args)
+    path = export_xml(cfg, args.out)
     print(f"Wrote {path}: the MuJoCo model the prototype runs for this config "
           f"(open it with: python -m mujoco.viewer --mjcf {path})")
+    from hoist_mj.sim.prototype_model import exported_hold
+    hold = exported_hold(cfg)
+    if hold is not None:
+        print(f"Its curved guide faces are the prototype's boxes as placed at t = 0: stepped in plain MuJoCo the "
+              f"container stays on its guides until t = {hold:.4g} s (the file says why)")
     return 0
 
 
 def _export_args(p) -> None:
+    p.epilog = ("Steps and gaps are fixed boxes: the file runs the whole scenario in plain MuJoCo.  A guide "
+                "with a curved fault (bump, bend, ramp, random, profile) is a window in the prototype, rebuilt "
+                "every control tick, which a file cannot hold: the file has its boxes as placed at t = 0 "
+                "(lengthened while the rollers' paths stay on them) and the whole face as visual geoms, and "
+                "says until when plain MuJoCo keeps the container on its guides.")
     p.add_argument("--config", metavar="FILE", help="TOML file overriding the built-in defaults")
     p.add_argument("--out", metavar="FILE", required=True, help="MJCF file to write (e.g. models/hoist.xml)")
 
@@ -394,6 +405,10 @@ COMMANDS = {
                  "out/diagnose", diagnose_cmd.add_diagnose_arguments),
     "identify": (diagnose_cmd.cmd_identify, "known faults, unknown plant: fit plant parameters to a record",
                  "out/identify", diagnose_cmd.add_identify_arguments),
+    "dataset": (dataset_cmd.cmd_dataset, "build a labelled guide-fault dataset (Parquet) from a spec, locally or on "
+                "Dask", "out/dataset", dataset_cmd.add_dataset_arguments),
+    "detectors": (detectors_cmd.cmd_detectors, "score fault detectors on a dataset: fitted on train, leaderboards on "
+                  "test and shift", "out/detectors", detectors_cmd.add_detectors_arguments),
 }
 
 

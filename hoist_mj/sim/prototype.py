@@ -11,6 +11,7 @@ the pitch hinge.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import mujoco
@@ -24,7 +25,8 @@ from hoist_mj.sim.contact import SHOES
 from hoist_mj.sim.events import Events, detect_events
 from hoist_mj.sim.guide_faces import GuideWindow, face_layout
 from hoist_mj.sim.plant import SIGNAL_UNITS, PlantReadings, advance_failure, open_loop
-from hoist_mj.sim.prototype_model import build_spec, contact_stiffness_from
+from hoist_mj.sim.prototype_model import build_spec, contact_stiffness_from, start_state
+from hoist_mj.sim.resolution import unresolved_faults
 from hoist_mj.sim.signals import SimResult
 
 #: Warnings after which MuJoCo has reset the state: the run is garbage.
@@ -90,13 +92,16 @@ class Prototype:
     (MuJoCo would silently reset it) or leaves the space between the guides.
     """
 
-    def __init__(self, config: Config, scene: bool = False, segment_length: float | None = None):
+    def __init__(self, config: Config, scene: bool = False):
         self.config = config
         hoist, _, scenario = config
-        self.spec = build_spec(config, scene, segment_length)
+        self.spec = build_spec(config, scene)
         self.model = self.spec.compile()
-        # Long curved guides are a window of boxes that follows each roller (guide_faces).
-        self.guide_window = GuideWindow(self.model, config, face_layout(config, segment_length)) or None
+        # Curved or long guides are a window of boxes that follows each roller (guide_faces).
+        self.guide_window = GuideWindow(self.model, config, face_layout(config)) or None
+        self.contact_stiffness = contact_stiffness_from(self.model, "roller_1", scenario.physics_timestep)
+        # Where those faces cannot follow a fault's roller path closely, runs say so (a warning).
+        self.face_unresolved = tuple(unresolved_faults(config, penetration=hoist.preload / self.contact_stiffness))
         # A hoisting cycle other than constant speed: the drive tracks the position-time law.
         cycle = HoistCycle(scenario)
         self._cycle = None if cycle.constant else cycle
@@ -127,7 +132,9 @@ class Prototype:
             self.data.warning[W.mjWARN_BADQACC], self.data.warning[W.mjWARN_BADQVEL],
             self.data.warning[W.mjWARN_BADQPOS])
         self.reset()
-        self.rest_shoe_x = self.data.sensordata[self.idx.shoe_x].copy()
+        # Shoe positions are reported from the rest on an undisturbed guide (as the analytic model's),
+        # also when the run starts on faces that already displace them (prototype_model.rest_state).
+        self.rest_shoe_x = self.data.sensordata[self.idx.shoe_x] - start_state(config)[2:6]
 
     # -- Plant protocol -------------------------------------------------
     def reset(self) -> None:
@@ -146,7 +153,7 @@ class Prototype:
         """
         d = self.data
         if self.guide_window is not None:
-            self.guide_window.place(float(d.qpos[0]))
+            self.guide_window.place(float(d.qpos[0]), self.k)
         if self._cycle is not None:
             t = self.k * self.dt
             z_ref = self._cycle.height_at(t)
@@ -255,8 +262,9 @@ class Prototype:
                 for i in range(int(mujoco.mjtWarning.mjNWARNING)) if self.data.warning[i].number}
 
     def events(self, signals: dict) -> Events:
-        """Contact losses, end-stop hits and energy runaway of a run with these recorded signals."""
-        return detect_events(signals, self.config)
+        """Contact losses, end-stop hits and energy runaway of a run with these recorded signals, and the
+        faults its guide faces follow too coarsely (``resolution.unresolved_faults``)."""
+        return dataclasses.replace(detect_events(signals, self.config), face_unresolved=self.face_unresolved)
 
     # -- compiled engine ------------------------------------------------
     def compiled(self) -> _CompiledPrototype | None:
