@@ -89,37 +89,24 @@ def run(config: Config, controller: Controller | str, plant=None, *, plant_kind:
     if damper is None:
         damper = controller.actuator
     actuation = make_actuation(damper) if isinstance(damper, str) else damper
+    parts = TickParts(config, actuation)
     controller.reset()
-    actuation.reset()
+    parts.reset()
     currents = np.zeros((config.scenario.n_ticks + 1, 4))
     keep_current = actuation.records_current
     name = controller.name
-    sc = config.scenario
-    # Realism (ideal by default, and then not in the path at all): the dampers' lag behind
-    # their current command, and what the sensors give the controller instead of the truth.
-    lag = DamperLag(sc.damper, sc.control_period) if keep_current and not sc.damper.ideal else None
-    sensors = None if sc.sensors.ideal else Sensors(sc.sensors, sc.control_period)
-
-    def measured(r) -> Observation:
-        m = sensors.observe(r.acc, r.container_v_at_shoe, r.container_v_at_shoe - r.shoe_v, r.deflection,
-                            r.deflection_rate)
-        return Observation(t=r.t, acc=m.acc, v=m.v, vr=m.vr, deflection=m.deflection,
-                           deflection_rate=m.deflection_rate)
-
-    # Chosen once, not tested every tick.
-    observe = Observation.from_readings if sensors is None else measured
+    observe, command_forces = parts.observe, parts.forces
 
     def forces_for(k: int, r) -> np.ndarray:
-        cmd = actuation.check(controller(observe(r)), name, k, r.t)
+        cmd, force = command_forces(controller(observe(r)), name, k, r)
         if keep_current:
             currents[k] = cmd
-        # The damper acts on its effective current (lagged) at the true stroke and rate.
-        return actuation.forces(cmd if lag is None else lag.step(cmd), r.deflection, r.deflection_rate)
+        return force
 
     label = f"with controller {name!r}"
     wall0 = time.perf_counter()
     kernels = None
-    if engine == "auto" and observer is None and lag is None and sensors is None:
+    if engine == "auto" and observer is None and parts.ideal:
         from hoist_mj.sim import compiled
 
         kernels = compiled.kernels_for(plant, controller, actuation)
@@ -138,3 +125,51 @@ def run(config: Config, controller: Controller | str, plant=None, *, plant_kind:
             "ticks": config.scenario.n_ticks, "control_period_s": config.scenario.control_period,
             "physics_substeps": config.scenario.substeps, "events": plant.events(rec).as_dict()}
     return SimResult(rec, {k: SIGNAL_UNITS[k] for k in rec}, meta)
+
+
+class TickParts:
+    """What sits between the plant, the controller and the forces in one control tick (the Python engine's parts).
+
+    ``observe(readings)`` gives the controller's :class:`controllers.Observation`:
+    the plant's own values, or what the scenario's ``sensors`` measure of them.
+    ``forces(commands, who, tick, readings)`` checks the commands with the
+    actuation (the loop's one error message for NaN, a wrong shape or a value
+    out of range, naming ``who`` and the tick) and returns ``(commands, forces)``:
+    the checked commands and the forces (N) of the actuation at the readings'
+    true stroke and rate, through the scenario's ``damper`` lag (MR dampers only).
+    ``reset()`` before each run.  :func:`run` steps a plant with these, and so does
+    :class:`hoist_mj.envs.SemiActiveEnv`, one tick per ``step``.
+
+    ``ideal`` is True when the lag and the sensors are ideal (then both are out of the path).
+    """
+
+    def __init__(self, config: Config, actuation):
+        sc = config.scenario
+        self.actuation = actuation
+        # Realism (ideal by default, and then not in the path at all): the dampers' lag behind
+        # their current command, and what the sensors give the controller instead of the truth.
+        lagged = actuation.records_current and not sc.damper.ideal
+        self.lag = DamperLag(sc.damper, sc.control_period) if lagged else None
+        self.sensors = None if sc.sensors.ideal else Sensors(sc.sensors, sc.control_period)
+        self.ideal = self.lag is None and self.sensors is None
+        # Chosen once, not tested every tick.
+        self.observe = Observation.from_readings if self.sensors is None else self._measured
+
+    def reset(self) -> None:
+        self.actuation.reset()
+        for part in (self.lag, self.sensors):
+            if part is not None:
+                part.reset()
+
+    def _measured(self, r) -> Observation:
+        m = self.sensors.observe(r.acc, r.container_v_at_shoe, r.container_v_at_shoe - r.shoe_v, r.deflection,
+                                 r.deflection_rate)
+        return Observation(t=r.t, acc=m.acc, v=m.v, vr=m.vr, deflection=m.deflection,
+                           deflection_rate=m.deflection_rate)
+
+    def forces(self, commands, who: str, tick: int, r) -> tuple[np.ndarray, np.ndarray]:
+        act = self.actuation
+        cmd = act.check(commands, who, tick, r.t)
+        # The damper acts on its effective current (lagged) at the true stroke and rate.
+        lag = self.lag
+        return cmd, act.forces(cmd if lag is None else lag.step(cmd), r.deflection, r.deflection_rate)
