@@ -17,6 +17,7 @@ name                law
 ``pid``             PID on the container acceleration via the inverse damper model
 ``clipped_optimal`` LQR desired forces, Dyke's on-off clipping (``ClippedOptimal``)
 ``active_skyhook``  ideal force actuator, -c_sky V per shoe: forces in N, not currents
+``policy``          a learned MLP policy from an ``.npz`` (``Policy``; the shipped one by default)
 ==================  ==========================================================
 
 ``NAMES`` lists them all; ``IDEAL_FORCE_NAMES`` the ones that drive an ideal
@@ -31,9 +32,10 @@ from .groundhook import Groundhook
 from .hybrid import HybridSkyGround
 from .passive import ConstantCurrent, NoDamper
 from .pid import PIDSemiActive
+from .policy import Policy
 from .registry import IDEAL_FORCE_NAMES, NAMES, check_names, make, tuning_space
 from .skyhook import Skyhook
 
 __all__ = ["CURRENT_MAX", "CURRENT_MIN", "IDEAL_FORCE_NAMES", "NAMES", "N_SHOES", "ActiveSkyhook",
            "ClippedOptimal", "ConstantCurrent", "Controller", "FuzzySkyhook", "Groundhook", "HybridSkyGround",
-           "NoDamper", "Observation", "PIDSemiActive", "Skyhook", "check_names", "make", "tuning_space"]
+           "NoDamper", "Observation", "PIDSemiActive", "Policy", "Skyhook", "check_names", "make", "tuning_space"]

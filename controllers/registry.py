@@ -12,6 +12,7 @@ from .groundhook import Groundhook
 from .hybrid import HybridSkyGround
 from .passive import ConstantCurrent, NoDamper
 from .pid import PIDSemiActive
+from .policy import Policy
 from .skyhook import Skyhook
 
 # Each factory takes (config, **kwargs); stateless laws ignore the config.
@@ -25,6 +26,8 @@ _FACTORIES = {
     "fuzzy_skyhook": lambda config, **kw: FuzzySkyhook(config=config, **kw),
     "pid": lambda config, **kw: PIDSemiActive(config=config, **kw),
     "clipped_optimal": lambda config, **kw: ClippedOptimal(config=config, **kw),
+    # A learned MLP policy (controllers.policy): the shipped file for the config's hardware, or file=PATH.
+    "policy": lambda config, **kw: Policy(config=config, **kw),
     # Ideal force actuators (Controller.actuator == "ideal_force"): the command is forces in N.
     "active_skyhook": lambda config, **kw: ActiveSkyhook(config=config, **kw),
 }

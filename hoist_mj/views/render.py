@@ -135,33 +135,10 @@ def render(config: Config, out: str | Path, controller: str = "fuzzy_skyhook", f
     for p, (name, (times, rows, plant, result)) in enumerate(zip(names, runs)):
         sel = (result.t >= t0 - 1e-12) & (result.t <= t1 + 1e-12)
         t_tr, a_tr = result.t[sel], result["acc"][sel]
-        m = plant.model
-        for fmt, rgba in _COLOURS.items():
-            for i in SHOES:
-                m.geom_rgba[m.geom(fmt.format(i)).id] = rgba
-        d = mujoco.MjData(m)
-        rest = m.key_qpos[m.key("rest").id].copy()
-        adrs = [int(m.jnt_qposadr[m.joint(j).id]) for j in LATERAL_JOINTS]
-        cam = mujoco.MjvCamera()
-        cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-        follow = m.body("container" if camera == "container" else f"roller_{camera.split('_')[1]}").id
-        cam.distance = 1.6 * config.hoist.container_height if camera == "container" else 2.2
-        cam.azimuth, cam.elevation = 90.0, (-5.0 if camera == "container" else 0.0)
-        # The offscreen buffer must hold the panel (the model's default is 640 x 480).
-        m.vis.global_.offwidth = max(m.vis.global_.offwidth, panel_w)
-        m.vis.global_.offheight = max(m.vis.global_.offheight, view_h)
-        renderer = open_renderer(m, view_h, panel_w)
+        frames = Frames(plant, config, camera, exaggeration, panel_w, view_h)
         try:
             for i, (t, q) in enumerate(zip(times, rows)):
-                qq = q.copy()
-                qq[adrs] = rest[adrs] + exaggeration * (q[adrs] - rest[adrs])
-                d.qpos[:] = qq
-                if plant.guide_window is not None:  # the guide boxes near the rollers at this height
-                    plant.guide_window.place(float(q[0]))
-                mujoco.mj_kinematics(m, d)
-                cam.lookat[:] = d.xipos[follow] if camera == "container" else d.xpos[follow]
-                renderer.update_scene(d, camera=cam)
-                view = Image.fromarray(renderer.render())
+                view = Image.fromarray(frames.draw(q))
                 canvas = canvases[i]
                 canvas.paste(view, (p * panel_w, 0))
                 ImageDraw.Draw(canvas).text((p * panel_w + 8, 8),
@@ -173,7 +150,7 @@ def render(config: Config, out: str | Path, controller: str = "fuzzy_skyhook", f
                 if progress is not None:
                     progress(p * n_frames + i + 1, len(names) * n_frames)
         finally:
-            renderer.close()
+            frames.close()
     written, note = out, ""
     if out.suffix.lower() == ".mp4":
         try:
@@ -189,6 +166,55 @@ def render(config: Config, out: str | Path, controller: str = "fuzzy_skyhook", f
     return {"file": str(written), "frames": n_frames, "fps": fps, "t_start_s": float(runs[0][0][0]),
             "t_end_s": float(runs[0][0][-1]), "exaggeration": exaggeration, "controllers": list(names),
             "camera": camera, "size_px": [width, height], "note": note}
+
+
+class Frames:
+    """Pictures of a prototype (built with ``scene=True``) at given joint positions, as :func:`render` draws them.
+
+    The lateral joints (:data:`LATERAL_JOINTS`) are exaggerated about the rest
+    pose by ``exaggeration``; the camera frames the container (``"container"``)
+    or follows a roller (``"shoe_N"``).  ``draw(qpos)`` returns an RGB image
+    (``height`` x ``width`` x 3, uint8); ``close()`` frees the OpenGL context.
+    Needs an offscreen OpenGL backend (``MUJOCO_GL``, :mod:`hoist_mj.views.gl`).
+    """
+
+    def __init__(self, plant, config: Config, camera: str = "container", exaggeration: float = 30.0,
+                 width: int = 640, height: int = 480):
+        m = plant.model
+        for fmt, rgba in _COLOURS.items():
+            for i in SHOES:
+                m.geom_rgba[m.geom(fmt.format(i)).id] = rgba
+        self.plant, self.exaggeration = plant, exaggeration
+        self.data = mujoco.MjData(m)
+        self.rest = m.key_qpos[m.key("rest").id].copy()
+        self.adrs = [int(m.jnt_qposadr[m.joint(j).id]) for j in LATERAL_JOINTS]
+        cam = mujoco.MjvCamera()
+        cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+        self.follow = m.body("container" if camera == "container" else f"roller_{camera.split('_')[1]}").id
+        self.on_container = camera == "container"
+        cam.distance = 1.6 * config.hoist.container_height if camera == "container" else 2.2
+        cam.azimuth, cam.elevation = 90.0, (-5.0 if camera == "container" else 0.0)
+        self.camera = cam
+        # The offscreen buffer must hold the picture (the model's default is 640 x 480).
+        m.vis.global_.offwidth = max(m.vis.global_.offwidth, width)
+        m.vis.global_.offheight = max(m.vis.global_.offheight, height)
+        self.renderer = open_renderer(m, height, width)
+
+    def draw(self, q: np.ndarray) -> np.ndarray:
+        """The picture at joint positions ``q`` (the model's ``qpos``)."""
+        m, d, adrs, rest = self.plant.model, self.data, self.adrs, self.rest
+        qq = np.array(q, dtype=float)
+        qq[adrs] = rest[adrs] + self.exaggeration * (qq[adrs] - rest[adrs])
+        d.qpos[:] = qq
+        if self.plant.guide_window is not None:  # the guide boxes near the rollers at this height
+            self.plant.guide_window.place(float(q[0]))
+        mujoco.mj_kinematics(m, d)
+        self.camera.lookat[:] = d.xipos[self.follow] if self.on_container else d.xpos[self.follow]
+        self.renderer.update_scene(d, camera=self.camera)
+        return self.renderer.render()
+
+    def close(self) -> None:
+        self.renderer.close()
 
 
 def _write_mp4(frames, out: Path, fps: float) -> None:
