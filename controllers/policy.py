@@ -40,6 +40,7 @@ benchmark runs it on each leaderboard, with nothing to tune);
 
 from __future__ import annotations
 
+import math
 import zipfile
 from pathlib import Path
 
@@ -131,7 +132,8 @@ class MLP:
         if not path.is_file():
             raise InputFileError(f"policy file {str(path)!r} not found (an .npz written by scripts/train_policy.py)")
         try:
-            with np.load(path, allow_pickle=False) as data:
+            # Our own handle: np.load leaves its own open when the archive is broken.
+            with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as data:
                 files = dict(data.items())
         except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
             raise ParameterError(f"policy {path}: not a readable .npz file ({type(exc).__name__}: {exc})") from None
@@ -163,18 +165,25 @@ class MLP:
                 np.savez(fh, **arrays)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        """Currents (A, (4,)) for the observation array ``obs`` (18 values)."""
+        """Currents (A, (4,)) for the observation array ``obs`` (18 values).
+
+        The same arithmetic as the compiled kernel, in the same order, so the two agree to the
+        last bit: each sum runs over the inputs left to right (``cumsum``, never BLAS's blocked
+        sums), then adds the bias; ``tanh`` is the C library's (``math.tanh``), as numba calls it.
+        """
         u = self.used
         x = (obs[u] - self.obs_offset[u]) * self.obs_scale[u]
         last = len(self.weights) - 1
-        act = np.tanh if self.activation == "tanh" else (lambda y: np.maximum(y, 0.0))
         for i, (w, b) in enumerate(zip(self.weights, self.biases)):
-            x = (self._w0 if i == 0 else w) @ x + b
+            w = self._w0 if i == 0 else w
+            y = (np.cumsum(w * x, axis=1)[:, -1] if w.shape[1] else np.zeros(w.shape[0])) + b
             if i < last:
-                x = act(x)
+                y = np.array([math.tanh(v) for v in y.tolist()]) if self.activation == "tanh" else np.where(
+                    y > 0.0, y, 0.0)
+            x = y
         if self.output == "squash":
-            return 0.5 * (np.tanh(x) + 1.0)
-        return np.minimum(np.maximum(x, 0.0), 1.0)
+            return np.array([0.5 * (math.tanh(v) + 1.0) for v in x.tolist()])
+        return np.array([min(max(v, 0.0), 1.0) for v in x.tolist()])
 
 
 def shipped_file(config=None) -> Path:

@@ -225,7 +225,7 @@ class SemiActiveEnv(gymnasium.Env):
         if unknown:
             raise ParameterError(f"SemiActiveEnv.reset: unknown option(s) {', '.join(map(repr, unknown))}: "
                                  "allowed 'scenario'")
-        super().reset(seed=seed)
+        super().reset(seed=None if seed is None else int(seed))  # Gymnasium takes Python ints only
         name, cfg_dict = self.source.draw(self.np_random, options.get("scenario"))
         if self.randomize_noise:
             from .episodes import merge
