@@ -32,6 +32,18 @@ wall time; best of ``--repeat`` runs (the least disturbed by other load).
   (``first_run_overhead_cold_s``: what compiling the kernels costs);
 * ``recording``: the same run plus writing its rerun recording, against the run
   alone (``recording_overhead`` = added fraction, target <= 0.2);
+* ``env``: the Gymnasium environment (``hoist_mj/SemiActive-v0``) over the same
+  scenario, one step per control tick, against the bare physics per tick and the
+  compiled loop per tick, in interleaved rounds: ``env_steps_per_s`` (the
+  environment itself; target >= 10 000), ``env_made_steps_per_s`` (through
+  ``gymnasium.make``'s wrappers), ``env_over_bare_physics``,
+  ``env_over_compiled_pid`` (a compiled law that also reads the acceleration, as
+  every observation does; target <= 2), ``env_over_compiled_fuzzy``,
+  ``env_realistic_steps_per_s`` (lag and sensors in Python), and
+  ``policy_cosim_over_bare_physics`` (the shipped ideal policy on the compiled engine);
+* ``training``: Stable-Baselines3 training throughput on the environment (the
+  ``rl`` extra; skipped without it): ``training_ppo_steps_per_s``,
+  ``training_sac_steps_per_s`` (one gradient step per environment step), one torch thread;
 * ``fuzzy``: ``scripts/bench_fuzzy.py`` (fast evaluator vs scikit-fuzzy);
 * ``sweep``: ``scripts/bench_sweep.py`` (cases per second, serial vs 2 workers).
 """
@@ -244,6 +256,101 @@ def _script_module(name: str):
     return mod
 
 
+def _bench_env(cfg: Config, made: bool = False, **kwargs):
+    """An environment whose one episode is the bench scenario (a one-scenario file over ``cfg``; read at once);
+    ``made``: through ``gymnasium.make`` and its wrappers."""
+    import tempfile
+    from pathlib import Path
+
+    import gymnasium
+
+    from hoist_mj.envs import SemiActiveEnv
+
+    with tempfile.TemporaryDirectory() as tmp:
+        f = Path(tmp) / "bench.toml"
+        f.write_text("[train.bench]\n[heldout.bench_heldout]\n", encoding="utf-8")
+        if made:
+            return gymnasium.make("hoist_mj/SemiActive-v0", scenarios=f, config=cfg, **kwargs)
+        return SemiActiveEnv(scenarios=f, config=cfg, **kwargs)
+
+
+def _episode(env, action) -> int:
+    env.reset(seed=0)
+    n = 0
+    while True:
+        n += 1
+        _, _, term, trunc, _ = env.step(action)
+        if term or trunc:
+            return n
+
+
+def bench_env(cfg: Config, repeat: int) -> dict:
+    import controllers
+    from hoist_mj import cosim
+
+    raw = _bench_env(cfg)
+    made = _bench_env(cfg, made=True)
+    real = _bench_env(cfg, hardware="realistic")
+    plant = cosim.make_plant(cfg, "prototype")
+    m, d = plant.model, plant.data
+    steps = cfg.scenario.n_ticks * cfg.scenario.substeps
+    action = np.full(4, 0.5)
+
+    def bare() -> None:
+        mujoco.mj_resetDataKeyframe(m, d, plant.key_id)
+        mujoco.mj_step(m, d, steps)
+
+    runs = {"bare": bare, "env": lambda: _episode(raw, action), "made": lambda: _episode(made, action),
+            "realistic": lambda: _episode(real, action),
+            "pid": lambda: cosim.run(cfg, controllers.make("pid", cfg), plant),
+            "fuzzy": lambda: cosim.run(cfg, controllers.make("fuzzy_skyhook", cfg), plant)}
+    try:
+        policy = controllers.make("policy", cfg)
+        runs["policy"] = lambda: cosim.run(cfg, policy, plant)
+    except FileNotFoundError:
+        policy = None
+    for fn in runs.values():  # kernels, baselines, plants built
+        fn()
+    times: dict[str, list[float]] = {name: [] for name in runs}
+    for _ in range(repeat):
+        for name, fn in runs.items():
+            t0 = time.perf_counter()
+            fn()
+            times[name].append(time.perf_counter() - t0)
+    best = {name: min(ts) for name, ts in times.items()}
+    n = cfg.scenario.n_ticks + 1
+    out = {"env_steps_per_s": n / best["env"], "env_made_steps_per_s": n / best["made"],
+           "env_realistic_steps_per_s": n / best["realistic"],
+           "env_us_per_step": 1e6 * best["env"] / n, "bare_physics_us_per_tick": 1e6 * best["bare"] / n,
+           "env_over_bare_physics": best["env"] / best["bare"], "env_over_compiled_pid": best["env"] / best["pid"],
+           "env_over_compiled_fuzzy": best["env"] / best["fuzzy"],
+           "env_over_compiled_pid_median_of_rounds": float(np.median(np.array(times["env"]) / np.array(times["pid"])))}
+    if policy is not None:
+        out["policy_cosim_over_bare_physics"] = best["policy"] / best["bare"]
+    return out
+
+
+def bench_training(cfg: Config, repeat: int) -> dict:
+    try:
+        import torch
+        from stable_baselines3 import PPO, SAC
+    except ImportError:
+        print("training: skipped (pip install -e '.[rl]' for stable-baselines3 and torch)")
+        return {}
+    torch.set_num_threads(1)
+    env = _bench_env(cfg)
+    out = {}
+    for name, make, n in (("ppo", lambda: PPO("MlpPolicy", env, n_steps=2048, batch_size=256, seed=0,
+                                             device="cpu", policy_kwargs={"net_arch": [64, 64]}), 4096),
+                          ("sac", lambda: SAC("MlpPolicy", env, learning_starts=200, batch_size=256, seed=0,
+                                              device="cpu", policy_kwargs={"net_arch": [64, 64]}), 1200)):
+        model = make()
+        t0 = time.perf_counter()
+        model.learn(total_timesteps=n)
+        out[f"training_{name}_steps_per_s"] = n / (time.perf_counter() - t0)
+    return out
+
+
 def bench_fuzzy(cfg: Config, repeat: int) -> dict:
     return _script_module("bench_fuzzy").measure()
 
@@ -259,6 +366,8 @@ BENCHMARKS: dict[str, Callable[[Config, int], dict]] = {
     "cosim": bench_cosim,
     "first_run": bench_first_run,
     "recording": bench_recording,
+    "env": bench_env,
+    "training": bench_training,
     "fuzzy": bench_fuzzy,
     "sweep": bench_sweep,
 }

@@ -52,8 +52,11 @@ class MRDampers:
 
     def check(self, commands, who: str, tick: int, t: float) -> np.ndarray:
         cur = _as_commands(commands, who, tick, t, "A", "currents")
-        # min/max comparisons are False for NaN, so one test catches both.
-        if not (cur.min() >= mr_damper.I_MIN and cur.max() <= mr_damper.I_MAX):
+        # Comparisons are False for NaN, so one test catches both; on Python floats (four numpy
+        # reductions would cost more than the rest of the check).
+        lo, hi = mr_damper.I_MIN, mr_damper.I_MAX
+        c0, c1, c2, c3 = cur.tolist()
+        if not (lo <= c0 <= hi and lo <= c1 <= hi and lo <= c2 <= hi and lo <= c3 <= hi):
             raise ControllerError(f"controller {who!r} at tick {tick} (t = {t:.4f} s) returned currents "
                                   f"{cur.tolist()} A: allowed finite values in [{mr_damper.I_MIN}, "
                                   f"{mr_damper.I_MAX}] A")

@@ -102,7 +102,12 @@ class Prototype:
         self._cycle = None if cycle.constant else cycle
         self._drive = self.model.actuator("hoist_drive").id
         self.data = mujoco.MjData(self.model)
+        self._ctrl = self.data.ctrl  # MjData's buffers stay where they are for the life of ``data``
         self.idx = _Index.from_model(self.model)
+        ix = self.idx
+        self._shoe_adr = np.array([ix.shoe_x, ix.shoe_v, ix.shoe_pos, ix.shoe_vel, ix.cont_vel_at_shoe,
+                                   ix.roller_force, ix.tyre_pos, ix.tyre_vel])
+        self._scalar_adr = np.array([ix.pos, ix.pitch, ix.vel, ix.pitch_rate, ix.acc, ix.drive_force])
         self.k_t = float(self.model.jnt_stiffness[self.model.joint("tyre_1").id])
         self.contact_stiffness = contact_stiffness_from(self.model, "roller_1", scenario.physics_timestep)
         self.substeps = scenario.substeps
@@ -159,7 +164,7 @@ class Prototype:
 
     def set_damper_forces(self, forces: np.ndarray) -> None:
         """Damper forces f_i (N, shape (4,)), f > 0 pushes shoe and container apart."""
-        self.data.ctrl[self.idx.dampers] = forces
+        self._ctrl[self.idx.dampers] = forces
         if self._fresh == _FRESH_ALL:
             self._fresh = _FRESH_VEL
 
@@ -236,18 +241,17 @@ class Prototype:
             f"(|x_c| < {self._limit_x:.3g} m, |theta| < {self._limit_theta:.3g} rad)")
 
     def _readings(self, sd: np.ndarray, t: float) -> PlantReadings:
-        ix = self.idx
-        return PlantReadings(
-            t=t,
-            x_c=float(sd[ix.pos]), theta=float(sd[ix.pitch]),
-            v_c=float(sd[ix.vel]), omega=float(sd[ix.pitch_rate]), acc=float(sd[ix.acc]),
-            shoe_x=sd[ix.shoe_x] - self.rest_shoe_x, shoe_v=sd[ix.shoe_v].copy(),
-            deflection=sd[ix.shoe_pos].copy(), deflection_rate=sd[ix.shoe_vel].copy(),
-            container_v_at_shoe=sd[ix.cont_vel_at_shoe].copy(),
-            roller_force=sd[ix.roller_force].copy(),
-            tyre_force=self._preload + self.k_t * sd[ix.tyre_pos] + self._c_r * sd[ix.tyre_vel],
-            drive_force=float(sd[ix.drive_force]),
-        )
+        # One gather for the per-shoe signals and one for the scalars (fancy indexing copies), and
+        # the frozen record filled directly: the per-tick read costs a few microseconds, not a dozen.
+        shoe_x, shoe_v, deflection, rate, cont_v, roller, tyre_pos, tyre_vel = sd[self._shoe_adr]
+        x_c, theta, v_c, omega, acc, drive = sd[self._scalar_adr].tolist()
+        r = object.__new__(PlantReadings)
+        r.__dict__.update(
+            t=t, x_c=x_c, theta=theta, v_c=v_c, omega=omega, acc=acc,
+            shoe_x=shoe_x - self.rest_shoe_x, shoe_v=shoe_v, deflection=deflection, deflection_rate=rate,
+            container_v_at_shoe=cont_v, roller_force=roller,
+            tyre_force=self._preload + self.k_t * tyre_pos + self._c_r * tyre_vel, drive_force=drive)
+        return r
 
     def warnings(self) -> dict[str, int]:
         """MuJoCo warnings raised so far, by name (empty when clean)."""
