@@ -61,7 +61,8 @@ def unit_of(key: str) -> str:
 
 @functools.lru_cache(maxsize=1)
 def code_version() -> str:
-    """Hash of the simulation's source (``hoist_mj``, ``controllers``, ``models``): part of every case key.
+    """Hash of the simulation's source (``hoist_mj``, ``controllers``, ``models``: the MJCF and the shipped
+    policies' weights): part of every case key.
 
     A result computed by other code is another result: ``resume`` must not
     reuse it, and a cluster worker with another install must not answer for
@@ -69,7 +70,7 @@ def code_version() -> str:
     """
     root = Path(hoist_mj.__file__).resolve().parent.parent
     h = hashlib.sha256()
-    for folder, pattern in (("hoist_mj", "*.py"), ("controllers", "*.py"), ("models", "*.xml")):
+    for folder, pattern in (("hoist_mj", "*.py"), ("controllers", "*.py"), ("models", "*.xml"), ("models", "*.npz")):
         for p in sorted((root / folder).rglob(pattern)):
             h.update(p.relative_to(root).as_posix().encode())
             h.update(p.read_bytes())
