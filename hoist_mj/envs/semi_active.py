@@ -240,6 +240,7 @@ class SemiActiveEnv(gymnasium.Env):
         ep.plant.reset()
         self._k = 0
         self._off = [0, 0, 0, 0]
+        self._any_off = False
         # A loss is real once it lasts longer than a rim bounce (as hoist_mj.sim.events counts them).
         self._off_limit = RIM_BOUNCE_MAX_S / ep.config.scenario.control_period * (1.0 + 1e-9)
         self._done = False
@@ -247,13 +248,23 @@ class SemiActiveEnv(gymnasium.Env):
         return self._observe(), {"scenario": name, "t": 0.0}
 
     def _observe(self) -> np.ndarray:
-        o = self._ep.parts.observe(self._r)
+        r, parts = self._r, self._ep.parts
         out = np.empty(N_OBS)
-        out[0], out[1] = o.t, o.acc
-        out[2:6] = o.v
-        out[6:10] = o.vr
-        out[10:14] = o.deflection
-        out[14:18] = o.deflection_rate
+        if parts.sensors is None:  # the plant's own values: Observation.from_readings's, without the object
+            out[0], out[1] = r.t, r.acc
+            out[2:6] = r.container_v_at_shoe
+            np.subtract(r.container_v_at_shoe, r.shoe_v, out=out[6:10])
+        else:
+            o = parts.observe(r)
+            out[0], out[1] = o.t, o.acc
+            out[2:6] = o.v
+            out[6:10] = o.vr
+        if parts.sensors is None:
+            out[10:14] = r.deflection
+            out[14:18] = r.deflection_rate
+        else:
+            out[10:14] = o.deflection
+            out[14:18] = o.deflection_rate
         self._obs = out
         return out
 
@@ -270,12 +281,15 @@ class SemiActiveEnv(gymnasium.Env):
         reward = ep.reward.step(k, acc, command, force, r.deflection_rate)
         info = {"t": r.t, "acc": acc, "damper_force": force, "scenario": ep.name}
         terminated = False
+        roller = plant.roller_force().tolist()
         off = self._off
-        for i, f in enumerate(plant.roller_force().tolist()):
-            off[i] = off[i] + 1 if f <= CONTACT_LOST_FORCE else 0
-            if off[i] > self._off_limit:
-                terminated = True
-                info.update(event="contact lost", shoe=i + 1)
+        if min(roller) <= CONTACT_LOST_FORCE or self._any_off:  # the common case: every roller on its guide
+            for i, f in enumerate(roller):
+                off[i] = off[i] + 1 if f <= CONTACT_LOST_FORCE else 0
+                if off[i] > self._off_limit:
+                    terminated = True
+                    info.update(event="contact lost", shoe=i + 1)
+            self._any_off = any(off)
         truncated = k == ep.last
         if not (terminated or truncated):
             try:
