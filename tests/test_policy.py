@@ -145,3 +145,34 @@ def test_the_shipped_file_follows_the_hardware():
     assert shipped_file(real).name == "realistic.npz"
     assert controllers.make("policy", real).file == shipped_file(real)
     assert controllers.tuning_space("policy") == {}  # the benchmark runs it with nothing to tune
+
+
+@pytest.mark.parametrize("label", ["ideal", "realistic"])
+def test_the_shipped_policies_reproduce_their_leaderboard_rows(label):
+    """Every held-out number of the policy's leaderboard row (recorded by scripts/policy_rows.py from the
+    benchmark run) reproduces from controllers.make("policy", config) and cosim.run."""
+    import hashlib
+    import json
+
+    from controllers.policy import SHIPPED
+    from hoist_mj.cli.benchmark_cmd import realism
+    from hoist_mj.model.config_io import config_from_dict
+    from hoist_mj.studies.benchmark import _merge, load_scenarios
+    from hoist_mj.studies.metrics import summarize, window_mask
+
+    meta = json.loads(SHIPPED[label].with_suffix(".json").read_text(encoding="utf-8"))
+    row = meta["leaderboard"]
+    assert row["policy_sha256"] == hashlib.sha256(SHIPPED[label].read_bytes()).hexdigest(), "retrained: rerun"
+    assert row["realism"] == realism(label) and row["plant"] == "prototype"
+    held = load_scenarios(None).heldout
+    assert sorted(row["heldout"]) == sorted(held)
+    for name, want in row["heldout"].items():
+        cfg = config_from_dict(_merge(held[name], realism(label)))
+        law = controllers.make("policy", cfg)
+        assert law.file == SHIPPED[label]
+        res = cosim.run(cfg, law)
+        m = summarize(res, cfg)
+        peak = float(np.max(np.abs(res["acc"][window_mask(res.t, cfg)])))
+        for key, got in (("rms", m["rms"]), ("max", m["max"]), ("peak", peak), ("chatter", m["chatter"]),
+                         ("damper_energy", m["damper_energy"])):
+            assert got == pytest.approx(want[key], rel=1e-9), (name, key)
