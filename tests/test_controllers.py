@@ -99,7 +99,7 @@ def test_user_controller_in_a_few_lines():
 # -------------------------------------------------------------------- registry
 def test_registry_names():
     assert controllers.NAMES == ("none", "passive_off", "passive_on", "skyhook", "groundhook", "hybrid",
-                                 "fuzzy_skyhook", "pid", "clipped_optimal", "active_skyhook", "policy")
+                                 "fuzzy_skyhook", "pid", "clipped_optimal", "policy", "active_skyhook")
 
 
 #: The laws that return currents (A) for MR dampers.

@@ -62,7 +62,7 @@ def shoe_force(f):
 # -------------------------------------------------------------------- registry
 def test_registry_names_and_actuators(config):
     assert controllers.NAMES == ("none", "passive_off", "passive_on", "skyhook", "groundhook", "hybrid",
-                                 "fuzzy_skyhook", "pid", "clipped_optimal", "active_skyhook", "policy")
+                                 "fuzzy_skyhook", "pid", "clipped_optimal", "policy", "active_skyhook")
     for name in controllers.NAMES:
         ctrl = controllers.make(name, config)
         assert ctrl.name == name
