@@ -1,8 +1,10 @@
 """Train a damper policy with Stable-Baselines3 on the benchmark's training scenarios and export it as an .npz.
 
     pip install -e ".[rl]"
-    python scripts/train_policy.py --hardware ideal --algo ppo --steps 1000000 --seed 0 \\
+    python scripts/train_policy.py --algo sac --hardware ideal --steps 120000 --seed 0 \\
         --out models/policies/ideal.npz --log out/train_ideal.log
+
+(the command that made the shipped ``models/policies/ideal.npz``; ``realistic`` likewise).
 
 The environment is ``hoist_mj/SemiActive-v0`` on the scenario file's
 ``[train.*]`` scenarios (``examples/benchmark.toml`` by default: the held-out

@@ -250,7 +250,6 @@ def test_the_observation_is_the_compiled_laws_layout():
         assert names[offset] == field
 
 
-@pytest.mark.skipif(not os.path.exists("/dev/dri") and "MUJOCO_GL" not in os.environ and False, reason="")
 def test_rgb_array_rendering_uses_the_renderer(scen):
     """Offscreen, in a subprocess: MuJoCo picks its OpenGL backend when first imported."""
     code = (f"import gymnasium, hoist_mj.envs, numpy as np\n"
