@@ -56,13 +56,14 @@ def _on_other_hardware(label: str, board: dict) -> dict:
     import numpy as np
 
     from controllers.policy import SHIPPED
-    from hoist_mj.studies.benchmark import Evaluation, _merge, evaluate, load_scenarios, score
+    from hoist_mj.model.config_io import merge_sections
+    from hoist_mj.studies.benchmark import Evaluation, evaluate, load_scenarios, score
 
     other = "realistic" if label == "ideal" else "ideal"
     held = load_scenarios(None).heldout
     out = {}
     for name, cfg in held.items():
-        cfg = _merge(cfg, board["realism"])
+        cfg = merge_sections(cfg, board["realism"])
         run = evaluate(Evaluation("policy", (("file", str(SHIPPED[other])),), name, cfg, board["plant"]))
         base = evaluate(Evaluation("none", (), name, cfg, board["plant"]))
         out[name] = {"score": score(run, base), "chatter": run["chatter"], "damper_energy": run["damper_energy"],

@@ -31,7 +31,7 @@ damper_kernels = pytest.importorskip("hoist_mj.kernels.mr_damper")
 
 @pytest.fixture(scope="module")
 def coeffs():
-    return damper_kernels.coefficients()
+    return mr_damper.compiled_coefficients()
 
 
 def _strokes(rng, n):
@@ -77,8 +77,8 @@ def test_inverse_kernel_is_the_scalar_inverse_to_the_bit(coeffs):
 
 def test_coefficients_are_read_from_the_model_module(monkeypatch, coeffs):
     # Data, not compile-time constants: a changed model reaches the cached kernel.
-    monkeypatch.setitem(mr_damper._LO, "k", 0.5)
-    changed = damper_kernels.coefficients()
+    monkeypatch.setitem(mr_damper.LOWER_BRANCH, "k", 0.5)
+    changed = mr_damper.compiled_coefficients()
     assert changed[damper_kernels.LO_K] == 0.5
     want = mr_damper.force_scalar(0.002, 0.01, 0.1)
     assert damper_kernels.force(0.002, 0.01, 0.1, changed) == want

@@ -136,11 +136,10 @@ def test_a_python_callable_runs_on_the_python_engine(policy_file):
 
 def test_the_shipped_file_follows_the_hardware():
     from hoist_mj.cli.benchmark_cmd import realism
-    from hoist_mj.model.config_io import config_from_dict, config_to_dict
-    from hoist_mj.studies.benchmark import _merge
+    from hoist_mj.model.config_io import config_from_dict, config_to_dict, merge_sections
 
     ideal = default_config()
-    real = config_from_dict(_merge(config_to_dict(ideal), realism("realistic")))
+    real = config_from_dict(merge_sections(config_to_dict(ideal), realism("realistic")))
     assert shipped_file(ideal).name == "ideal.npz" and shipped_file(None).name == "ideal.npz"
     assert shipped_file(real).name == "realistic.npz"
     assert controllers.make("policy", real).file == shipped_file(real)
@@ -156,8 +155,8 @@ def test_the_shipped_policies_reproduce_their_leaderboard_rows(label):
 
     from controllers.policy import SHIPPED
     from hoist_mj.cli.benchmark_cmd import realism
-    from hoist_mj.model.config_io import config_from_dict
-    from hoist_mj.studies.benchmark import _merge, load_scenarios
+    from hoist_mj.model.config_io import config_from_dict, merge_sections
+    from hoist_mj.studies.benchmark import load_scenarios
     from hoist_mj.studies.metrics import summarize, window_mask
 
     meta = json.loads(SHIPPED[label].with_suffix(".json").read_text(encoding="utf-8"))
@@ -167,7 +166,7 @@ def test_the_shipped_policies_reproduce_their_leaderboard_rows(label):
     held = load_scenarios(None).heldout
     assert sorted(row["heldout"]) == sorted(held)
     for name, want in row["heldout"].items():
-        cfg = config_from_dict(_merge(held[name], realism(label)))
+        cfg = config_from_dict(merge_sections(held[name], realism(label)))
         law = controllers.make("policy", cfg)
         assert law.file == SHIPPED[label]
         res = cosim.run(cfg, law)

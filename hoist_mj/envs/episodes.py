@@ -44,16 +44,16 @@ def hardware_sections(hardware) -> dict:
         raise ParameterError(f"hardware = {hardware!r} is invalid: allowed one of {', '.join(map(repr, HARDWARE))} "
                              "or a dict of config sections (e.g. {'damper': {'time_constant_up': 0.02}})")
     # The benchmark's own definition, so the environment's realistic hardware is its leaderboard's.
-    from hoist_mj.cli.benchmark_cmd import realism
+    from hoist_mj.studies.benchmark import hardware as leaderboard_hardware
 
-    return realism(hardware)
+    return leaderboard_hardware(hardware)
 
 
 def merge(base: dict, over: dict) -> dict:
     """``over``'s sections applied over ``base`` (nested dicts merged, everything else replaced)."""
-    from hoist_mj.studies.benchmark import _merge
+    from hoist_mj.model.config_io import merge_sections
 
-    return _merge(base, over)
+    return merge_sections(base, over)
 
 
 def _pair(owner: str, name: str, value, unit: str) -> tuple[float, float]:

@@ -19,21 +19,12 @@ import numpy as np
 from hoist_mj.model.faults import Fault, GuideProfile, guide_profile, profiles
 from hoist_mj.model.motion import HoistCycle
 from hoist_mj.model.params import Config, HoistParams, Scenario
-
-#: Guide of each shoe, shoes 1..4.
-SHOE_SIDES = ("A", "B", "A", "B")
-#: +1 where a positive buffer deflection means the shoe moved in +x (side A).
-SIDE_SIGN = {"A": 1.0, "B": -1.0}
+from hoist_mj.model.shoes import SHOE_SIDES, SIDE_SIGN, shoe_side_signs  # noqa: F401 (re-exported)
 
 
 def shoe_heights(hoist: HoistParams) -> np.ndarray:
     """Height of each shoe's roller centre relative to the centre of mass (m)."""
     return np.array([-hoist.l_h1, -hoist.l_h1, hoist.l_h2, hoist.l_h2])
-
-
-def shoe_side_signs() -> np.ndarray:
-    """Per shoe: +1 on side A, -1 on side B (the direction a face pushes in x)."""
-    return np.array([SIDE_SIGN[s] for s in SHOE_SIDES])
 
 
 def guide_profiles(hoist: HoistParams, scenario: Scenario) -> dict[str, GuideProfile]:
@@ -93,6 +84,20 @@ def shoe_excitation(t: np.ndarray, hoist: HoistParams, scenario: Scenario) -> tu
         x_r[:, i] = sign * y
         xd_r[:, i] = sign * slope * speed
     return x_r, xd_r
+
+
+def excitation_key(hoist: HoistParams, scenario: Scenario) -> tuple:
+    """Everything :func:`shoe_excitation` reads, as a hashable key: two configs with equal keys see the same
+    excitation.  The shoes' heights (``l_h1``, ``l_h2``), the roller radius and the whole scenario (every
+    fault, the hoisting cycle, the duration and period); the rest of the hoist does not enter."""
+    return hoist.l_h1, hoist.l_h2, hoist.roller_radius, scenario
+
+
+def sampled_excitation(hoist: HoistParams, scenario: Scenario) -> np.ndarray:
+    """The excitation of every tick and one more, ``[x_r (4), xdot_r (4)]`` per row, shape ``(n_ticks + 2, 8)``
+    (m, m/s): what a plant stepping the run reads, ``w_k`` and ``w_(k+1)``."""
+    t_all = np.arange(scenario.n_ticks + 2) * scenario.control_period
+    return np.hstack(shoe_excitation(t_all, hoist, scenario))
 
 
 def fault_times(hoist: HoistParams, scenario: Scenario) -> np.ndarray:

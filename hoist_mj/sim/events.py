@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,6 +15,9 @@ from hoist_mj.sim.contact import SHOES, ContactLoss, contact_losses, split_losse
 #: Lateral energy above this multiple of the energy a fault can inject counts
 #: as a runaway (a stable run stays below 1).
 RUNAWAY_ENERGY_FACTOR = 10.0
+#: What the runaway line is a multiple of: the faults' energy, or (when they inject less, e.g. no fault or a
+#: 0-height step) the energy that lifts one roller off its guide (:func:`lift_off_energy`).
+REFERENCE_FAULT, REFERENCE_LIFT_OFF = "fault", "lift-off"
 
 
 @dataclass(frozen=True)
@@ -26,11 +30,13 @@ class Events:
     contact_losses              -      rollers off their guide for longer than ``RIM_BOUNCE_MAX_S``
     brief_losses                -      losses up to ``RIM_BOUNCE_MAX_S`` (on the prototype: rim bounces)
     end_stop_hits               -      shoes (1-4) whose buffer reached its free stroke ``shoe_travel``
-    energy_runaway              -      lateral energy above ``RUNAWAY_ENERGY_FACTOR`` x the fault's
+    energy_runaway              -      lateral energy above ``RUNAWAY_ENERGY_FACTOR`` x the reference
     min_roller_force_n          N      lowest guide-on-roller normal force
     min_tyre_force_n            N      lowest tyre force on a shoe
     max_lateral_energy_j        J      largest lateral mechanical energy about rest
-    fault_energy_scale_j        J      energy the fault can plausibly inject (:func:`fault_energy_scale`)
+    fault_energy_scale_j        J      the reference: the energy the faults can plausibly inject
+                                       (:func:`fault_energy_scale`), at least :func:`lift_off_energy`
+    energy_reference            -      which of the two it is: ``"fault"`` or ``"lift-off"``
     end_stop_times_s            s      first time each shoe of ``end_stop_hits`` reached its stop
     energy_runaway_time_s       s      first time the energy crossed the runaway line (``None``: never)
     max_lateral_energy_time_s   s      time of ``max_lateral_energy_j``
@@ -52,6 +58,7 @@ class Events:
     end_stop_times_s: tuple[float, ...] = ()
     energy_runaway_time_s: float | None = None
     max_lateral_energy_time_s: float | None = None
+    energy_reference: str = REFERENCE_FAULT
 
     @property
     def contact_lost(self) -> bool:
@@ -72,6 +79,7 @@ class Events:
             "max_lateral_energy_j": self.max_lateral_energy_j,
             "max_lateral_energy_time_s": self.max_lateral_energy_time_s,
             "fault_energy_scale_j": self.fault_energy_scale_j,
+            "energy_reference": self.energy_reference,
         }
 
     @classmethod
@@ -96,7 +104,8 @@ class Events:
                    max_lateral_energy_j=num("max_lateral_energy_j"), fault_energy_scale_j=num("fault_energy_scale_j"),
                    end_stop_times_s=tuple(float(t) for t in d.get("end_stop_times_s", ())),
                    energy_runaway_time_s=opt("energy_runaway_time_s"),
-                   max_lateral_energy_time_s=opt("max_lateral_energy_time_s"))
+                   max_lateral_energy_time_s=opt("max_lateral_energy_time_s"),
+                   energy_reference=str(d.get("energy_reference", REFERENCE_FAULT)))
 
     def warnings(self) -> list[str]:
         """One line per event a user must hear about: each names the event, the shoe and the time.
@@ -131,8 +140,10 @@ class Events:
             when = f" at t = {self.energy_runaway_time_s:.3f} s" if self.energy_runaway_time_s is not None else ""
             peak = (f", peak {self.max_lateral_energy_j:.4g} J at t = {self.max_lateral_energy_time_s:.3f} s"
                     if self.max_lateral_energy_time_s is not None else f", peak {self.max_lateral_energy_j:.4g} J")
+            what = ("the fault can inject" if self.energy_reference == REFERENCE_FAULT else
+                    "that lifts a roller off its guide (the faults inject less)")
             out.append(f"{EVENT_RUNAWAY}: lateral energy passed {RUNAWAY_ENERGY_FACTOR:g} x the "
-                       f"{self.fault_energy_scale_j:.4g} J the fault can inject{when}{peak} (all shoes)")
+                       f"{self.fault_energy_scale_j:.4g} J {what}{when}{peak} (all shoes)")
         return out
 
 
@@ -176,12 +187,28 @@ def lateral_energy(sig: dict, config: Config) -> np.ndarray:
     energy converges with it as the step is refined.
     """
     h = config.hoist
-    sign = shoe_side_signs()
-    compression = np.maximum(sign * (sig["guide_x"] - sig["shoe_x"]), -h.preload / h.k_r)
+    floor = -h.preload / h.k_r
+    guide_x, shoe_x = sig["guide_x"], sig["shoe_x"]
+    compression = [np.maximum(s * (guide_x[:, j] - shoe_x[:, j]), floor) for j, s in enumerate(shoe_side_signs())]
     return (0.5 * h.m * sig["v_c"] ** 2 + 0.5 * h.J * sig["omega"] ** 2
-            + 0.5 * h.m_r * np.sum(sig["shoe_v"] ** 2, axis=1)
-            + 0.5 * h.k_s * np.sum(sig["deflection"] ** 2, axis=1)
-            + 0.5 * h.k_r * np.sum(compression ** 2, axis=1))
+            + 0.5 * h.m_r * _sum_of_squares(_columns(sig["shoe_v"]))
+            + 0.5 * h.k_s * _sum_of_squares(_columns(sig["deflection"]))
+            + 0.5 * h.k_r * _sum_of_squares(compression))
+
+
+# Per-run paths work shoe by shoe on the (n, 4) signals: numpy's reductions along a length-4
+# axis cost ~5x more than four 1-D passes (measured: 190 µs against 36 µs on 8001 ticks).
+def _columns(x: np.ndarray) -> list[np.ndarray]:
+    return [x[:, j] for j in range(x.shape[1])]
+
+
+def _sum_of_squares(cols: list[np.ndarray]) -> np.ndarray:
+    """Per tick, the sum of the squares of the shoes' columns, added shoe by shoe in order (the order
+    numpy's ``sum(axis=1)`` adds four columns in)."""
+    total = cols[0] ** 2
+    for c in cols[1:]:
+        total = total + c ** 2
+    return total
 
 
 def fault_energy_scale(config: Config) -> float:
@@ -194,6 +221,14 @@ def fault_energy_scale(config: Config) -> float:
     (``Fault.encounters``: one for a local fault).  Summed over the faults.
     """
     h, _, sc = config
+    try:  # a pure function of the hoist and the scenario: computed once per distinct pair
+        return _fault_energy_scale(h, sc)
+    except TypeError:  # an unhashable part (a user's own fault kind): computed each time
+        return _fault_energy_scale.__wrapped__(h, sc)
+
+
+@functools.lru_cache(maxsize=256)
+def _fault_energy_scale(h, sc) -> float:
     v = HoistCycle(sc).max_speed
     total = 0.0
     for prof in guide_profiles(h, sc).values():
@@ -203,7 +238,32 @@ def fault_energy_scale(config: Config) -> float:
             e = float(np.max(np.abs(y - prof.envelope(np.array([z0]))[0][0])))
             s = float(np.max(np.abs(slope)))
             total += 2.0 * fault.encounters * (0.5 * h.k_r * e ** 2 + 0.5 * h.m_r * (v * s) ** 2)
-    return total + 1e-9
+    return total
+
+
+def lift_off_energy(config: Config) -> float:
+    """Energy (J) that unloads one roller: its tyre's preload compression ``preload / k_r`` released,
+    ``preload^2 / (2 k_r)``.
+
+    A scale of the plant itself, there without any fault: a run holding ten
+    times as much lateral energy throws its rollers off the guides, whatever
+    (a controller, an actuator) put the energy in.  On the default plant 23 J,
+    the energy a 0.7 mm step injects.
+    """
+    h = config.hoist
+    return h.preload ** 2 / (2.0 * h.k_r)
+
+
+def runaway_reference(config: Config) -> tuple[float, str]:
+    """The energy (J) the runaway line is a multiple of, and which it is (``"fault"`` or ``"lift-off"``).
+
+    The faults' energy (:func:`fault_energy_scale`), but never below one
+    roller's lift-off energy (:func:`lift_off_energy`): without a fault, or
+    with a 0-height one, the faults' energy is 0 and any motion at all would
+    read as a runaway.
+    """
+    fault, floor = fault_energy_scale(config), lift_off_energy(config)
+    return (fault, REFERENCE_FAULT) if fault >= floor else (floor, REFERENCE_LIFT_OFF)
 
 
 def detect_events(sig: dict, config: Config) -> Events:
@@ -211,17 +271,19 @@ def detect_events(sig: dict, config: Config) -> Events:
 
     Energy runaway: the lateral energy (:func:`lateral_energy`, positions and
     velocities only) exceeds ``RUNAWAY_ENERGY_FACTOR`` times the energy the
-    fault can inject (:func:`fault_energy_scale`).  A stable run stays below
+    fault can inject (:func:`fault_energy_scale`), or the energy that lifts a
+    roller off when the faults inject less (:func:`runaway_reference`).  A stable run stays below
     1 x; only energy the plant or a controller adds can reach 10 x.  Neither
     side depends on the physics step, so neither does the flag.
     """
     hoist = config.hoist
     t = np.asarray(sig["t"])
     losses, brief = split_losses(contact_losses(t, sig["roller_force"]))
-    stop = np.abs(sig["deflection"]) >= hoist.shoe_travel * (1 - 1e-6)
-    hit = stop.any(axis=0)
+    travel = hoist.shoe_travel * (1 - 1e-6)
+    deflection = np.abs(sig["deflection"])
+    hit = np.array([(deflection[:, j] >= travel).any() for j in range(deflection.shape[1])])
     energy = lateral_energy(sig, config)
-    e_ref = fault_energy_scale(config)
+    e_ref, reference = runaway_reference(config)
     line = RUNAWAY_ENERGY_FACTOR * e_ref
     k_max = int(np.argmax(energy)) if len(energy) else None
     e_max = float(energy[k_max]) if k_max is not None else 0.0
@@ -233,7 +295,7 @@ def detect_events(sig: dict, config: Config) -> Events:
         min_roller_force_n=float(sig["roller_force"].min()),
         min_tyre_force_n=float(sig["tyre_force"].min()),
         max_lateral_energy_j=e_max, fault_energy_scale_j=e_ref,
-        end_stop_times_s=tuple(float(t[np.argmax(stop[:, j])]) for j in np.flatnonzero(hit)),
+        end_stop_times_s=tuple(float(t[np.argmax(deflection[:, j] >= travel)]) for j in np.flatnonzero(hit)),
         energy_runaway_time_s=float(t[above[0]]) if above.size else None,
-        max_lateral_energy_time_s=float(t[k_max]) if k_max is not None else None,
+        max_lateral_energy_time_s=float(t[k_max]) if k_max is not None else None, energy_reference=reference,
     )

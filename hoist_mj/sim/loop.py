@@ -19,11 +19,12 @@ the one under the forces just applied.
 Two engines run that loop.  ``engine="python"`` calls the plant, the
 controller and the actuation through their Python methods every tick (any
 user-written :class:`controllers.Controller` runs this way).  ``"auto"`` (the
-default) runs the per-tick work compiled (:mod:`hoist_mj.sim.compiled`) when the
-controller and the actuation offer kernels, the plant is a built-in one and
-the damper lag and the sensors are ideal, and falls back to the Python engine
-otherwise; the two record the same
-signals (held equal to 1e-9 by the tests) and fail with the same messages.
+default) runs the per-tick work compiled (:mod:`hoist_mj.sim.compiled`) when
+every part of the run offers a compiled form (the plant, the controller, the
+actuation, and the scenario's damper lag and sensor chain when they are not
+ideal), and falls back to the Python engine otherwise; the two record the same
+signals (held equal to 1e-9 by the tests, on the prototype to the last bit)
+and fail with the same messages.
 """
 
 from __future__ import annotations
@@ -48,15 +49,34 @@ from hoist_mj.sim.signals import SimResult
 ENGINES = ("auto", "python")
 
 
-def run(config: Config, controller: Controller | str, plant=None, *, plant_kind: str = "prototype",
+def _shown(value) -> str:
+    text = repr(value)
+    return f"{text[:60]}... ({type(value).__name__})" if len(text) > 60 else f"{text} ({type(value).__name__})"
+
+
+def _as_config(config) -> Config:
+    """``config`` as a :class:`Config`: one already, or a dict in the TOML layout (``config_from_dict``:
+    ``{"hoist": {"m": 12000.0}}`` is the defaults with that mass); anything else is refused in one line."""
+    if isinstance(config, Config):
+        return config
+    if isinstance(config, dict):
+        from hoist_mj.model.config_io import config_from_dict
+        return config_from_dict(config)
+    raise ParameterError(f"config = {_shown(config)} is invalid: allowed a Config (hoist_mj.params.default_config(), "
+                         "load_config(path)) or a dict in the TOML layout, e.g. {'hoist': {'m': 12000.0}}")
+
+
+def run(config: Config | dict, controller: Controller | str, plant=None, *, plant_kind: str = "prototype",
         damper=None, progress: Callable[[int, int], None] | None = None,
         observer: Callable[[int, object], None] | None = None, engine: str = "auto") -> SimResult:
     """Run one controller on one scenario and record every signal.
 
     Parameters
     ----------
-    config : hoist, fault, scenario.
+    config : hoist, fault, scenario: a :class:`Config`, or a dict in the TOML layout applied over the
+        defaults (``{"hoist": {"m": 12000.0}, "faults": [...]}``, as :func:`hoist_mj.model.config_io.config_from_dict`).
     controller : a :class:`controllers.Controller` or a registry name (``controllers.NAMES``).
+        Anything else (``None``, a dict, a number) is a one-line ``ParameterError`` saying what is allowed.
     plant : an existing plant to reuse (it is reset); else one of ``plant_kind``
         (``hoist_mj.sim.plants.PLANTS``) is built.
     damper : the actuation (``hoist_mj.sim.actuation``: MR dampers, none, an
@@ -65,8 +85,7 @@ def run(config: Config, controller: Controller | str, plant=None, *, plant_kind:
     progress : optional ``callback(tick, n_ticks)``, called every 100 ticks.
     observer : optional ``callback(tick, plant)`` at every tick, after the forces
         are set and before the plant advances (e.g. to keep joint positions for
-        an animation); a run with an observer uses the Python engine, and so
-        does one with a damper lag or a sensor chain that is not ideal.
+        an animation); a run with an observer uses the Python engine.
     engine : ``"auto"`` (compiled when the controller and the actuation have
         kernels, else Python) or ``"python"`` (always the Python engine).
 
@@ -82,8 +101,16 @@ def run(config: Config, controller: Controller | str, plant=None, *, plant_kind:
     """
     if engine not in ENGINES:
         raise ParameterError(f"engine = {engine!r} is invalid: allowed one of {', '.join(map(repr, ENGINES))}")
+    config = _as_config(config)
     if isinstance(controller, str):
         controller = make_controller(controller, config)
+    elif not isinstance(controller, Controller):
+        from controllers import NAMES
+        raise ParameterError(f"controller = {_shown(controller)} is invalid: allowed a controllers.Controller "
+                             f"or a registry name ({', '.join(NAMES)})")
+    if isinstance(plant, str):
+        raise ParameterError(f"plant = {plant!r} is invalid: allowed a plant object or None; to choose the kind, "
+                             f"plant_kind={plant!r}")
     if plant is None:
         plant = make_plant(config, plant_kind)
     if damper is None:
@@ -105,14 +132,14 @@ def run(config: Config, controller: Controller | str, plant=None, *, plant_kind:
 
     label = f"with controller {name!r}"
     wall0 = time.perf_counter()
-    kernels = None
-    if engine == "auto" and observer is None and parts.ideal:
+    compiled_form = None
+    if engine == "auto" and observer is None:
         from hoist_mj.sim import compiled
 
-        kernels = compiled.kernels_for(plant, controller, actuation)
-    if kernels is not None:
-        rec = compiled.record_compiled(plant, config, controller, actuation, *kernels, label=label,
-                                       progress=progress)
+        compiled_form = compiled.compiled_parts(plant, controller, actuation, parts.lag, parts.sensors,
+                                                config.scenario.n_ticks)
+    if compiled_form is not None:
+        rec = compiled.run_compiled(*compiled_form, config, controller, actuation, label=label, progress=progress)
         command = rec.pop("command")
         if keep_current:
             currents[:] = command
@@ -121,7 +148,7 @@ def run(config: Config, controller: Controller | str, plant=None, *, plant_kind:
     wall = time.perf_counter() - wall0
     rec["current"] = currents
     meta = {"controller": name, "actuator": actuation.name, "plant": type(plant).__name__,
-            "engine": "python" if kernels is None else "compiled", "wall_time_s": wall,
+            "engine": "python" if compiled_form is None else "compiled", "wall_time_s": wall,
             "ticks": config.scenario.n_ticks, "control_period_s": config.scenario.control_period,
             "physics_substeps": config.scenario.substeps, "events": plant.events(rec).as_dict()}
     return SimResult(rec, {k: SIGNAL_UNITS[k] for k in rec}, meta)
