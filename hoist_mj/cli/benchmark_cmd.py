@@ -33,7 +33,7 @@ def add_benchmark_arguments(p) -> None:
     p.add_argument("--leaderboards", default=",".join(LEADERBOARDS), metavar="LIST",
                    help="which leaderboards: ideal (the paper's assumptions), realistic (damper lag and real sensors)")
     p.add_argument("--plant", default="prototype", help="plant the laws are tuned and scored on (default prototype)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the tuners (each law's is drawn from it and the law's name)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the tuners (each law's is drawn from it and its name)")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--workers", type=int, metavar="N",
                    help=f"local worker processes (default: all {os.cpu_count()} cores; 1 = serial, in process)")
