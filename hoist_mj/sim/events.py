@@ -40,6 +40,8 @@ class Events:
     end_stop_times_s            s      first time each shoe of ``end_stop_hits`` reached its stop
     energy_runaway_time_s       s      first time the energy crossed the runaway line (``None``: never)
     max_lateral_energy_time_s   s      time of ``max_lateral_energy_j``
+    face_unresolved             -      faults whose roller path the guide faces follow too coarsely
+                                       (prototype: ``hoist_mj.sim.resolution``)
     ==========================  =====  ============================================================
 
     On the analytic model the bilateral roller spring never leaves its guide:
@@ -58,6 +60,7 @@ class Events:
     end_stop_times_s: tuple[float, ...] = ()
     energy_runaway_time_s: float | None = None
     max_lateral_energy_time_s: float | None = None
+    face_unresolved: tuple[str, ...] = ()
     energy_reference: str = REFERENCE_FAULT
 
     @property
@@ -79,6 +82,7 @@ class Events:
             "max_lateral_energy_j": self.max_lateral_energy_j,
             "max_lateral_energy_time_s": self.max_lateral_energy_time_s,
             "fault_energy_scale_j": self.fault_energy_scale_j,
+            "face_unresolved": list(self.face_unresolved),
             "energy_reference": self.energy_reference,
         }
 
@@ -105,6 +109,7 @@ class Events:
                    end_stop_times_s=tuple(float(t) for t in d.get("end_stop_times_s", ())),
                    energy_runaway_time_s=opt("energy_runaway_time_s"),
                    max_lateral_energy_time_s=opt("max_lateral_energy_time_s"),
+                   face_unresolved=tuple(str(w) for w in d.get("face_unresolved", ())),
                    energy_reference=str(d.get("energy_reference", REFERENCE_FAULT)))
 
     def warnings(self) -> list[str]:
@@ -115,7 +120,7 @@ class Events:
         crossed the line, its peak).  Rim bounces (``brief_losses``) are
         expected at the fault on the prototype and are not warned about.
         The text before the first ``:`` is the event's name (``contact lost``,
-        ``end stop hit``, ``energy runaway``).
+        ``end stop hit``, ``energy runaway``, ``guide face unresolved``).
         """
         out = []
         for shoe in SHOES:
@@ -144,11 +149,13 @@ class Events:
                     "that lifts a roller off its guide (the faults inject less)")
             out.append(f"{EVENT_RUNAWAY}: lateral energy passed {RUNAWAY_ENERGY_FACTOR:g} x the "
                        f"{self.fault_energy_scale_j:.4g} J {what}{when}{peak} (all shoes)")
+        out += [f"{EVENT_FACE}: {w}" for w in self.face_unresolved]
         return out
 
 
 #: Event names, as the first word(s) of each :meth:`Events.warnings` line.
 EVENT_CONTACT_LOST, EVENT_END_STOP, EVENT_RUNAWAY = "contact lost", "end stop hit", "energy runaway"
+EVENT_FACE = "guide face unresolved"
 
 
 def event_names(warnings: list[str]) -> list[str]:
