@@ -153,16 +153,18 @@ class MLP:
 
     def save(self, path, **extra: str) -> None:
         """Write the policy file (atomically); ``extra`` string entries are stored beside the arrays."""
-        from hoist_mj.io_safe import atomic_path
+        import io
+
+        from hoist_mj.io_safe import write_bytes
 
         arrays = {"format": np.array(FORMAT), "obs_offset": self.obs_offset, "obs_scale": self.obs_scale,
                   "activation": np.array(self.activation), "output": np.array(self.output)}
         for i, (w, b) in enumerate(zip(self.weights, self.biases)):
             arrays[f"weight_{i}"], arrays[f"bias_{i}"] = w, b
         arrays.update({k: np.array(str(v)) for k, v in extra.items()})
-        with atomic_path(Path(path)) as tmp:
-            with open(tmp, "wb") as fh:
-                np.savez(fh, **arrays)
+        buf = io.BytesIO()
+        np.savez(buf, **arrays)
+        write_bytes(Path(path), buf.getvalue())
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         """Currents (A, (4,)) for the observation array ``obs`` (18 values).

@@ -101,3 +101,22 @@ def test_scene_model_steps_without_warnings():
     bare = cosim.run(cfg, "skyhook", plant_kind="prototype")
     # Visual-only geoms (contype 0) cannot change the dynamics: identical arrays.
     np.testing.assert_array_equal(res["x_c"], bare["x_c"])
+
+
+def test_render_follows_a_curved_face(tmp_path):
+    """A bump's guide is a window of boxes placed for each frame's height (GuideWindow.place without a
+    tick): the render runs through it (it raised TypeError once) and draws the bump's frames."""
+    out = tmp_path / "bump.gif"
+    cfg = tmp_path / "bump.toml"
+    cfg.write_text('[scenario]\nduration = 1.0\n[fault]\nkind = "bump"\nheight = 0.01\nlength = 0.2\n'
+                   'position = 8.5\n')
+    env = {**os.environ}
+    env.setdefault("MUJOCO_GL", "egl")
+    r = subprocess.run([sys.executable, "-m", "hoist_mj.cli", "render", "--config", str(cfg), "--out", str(out),
+                        "--fps", "10", "--controller", "none", "--width", "64", "--height", "48"],
+                       capture_output=True, text=True, env=env)
+    assert r.returncode == 0, r.stderr
+    from PIL import Image
+
+    with Image.open(out) as img:
+        assert img.n_frames >= 2 and img.size == (64, 48)

@@ -463,7 +463,9 @@ class GuideWindow:
         R = self.R
         n = len(zs)
         lo, hi = pc.lo[j], pc.hi[j]
-        y, u = self._node_contact(side, roller, np.concatenate([zs, ze]), np.concatenate([node, node + 1]),
+        # Without tick nodes (a height given directly: the renderer, the export) each piece's own envelope.
+        nodes = None if node is None else np.concatenate([node, node + 1])
+        y, u = self._node_contact(side, roller, np.concatenate([zs, ze]), nodes,
                                   np.concatenate([lo, lo]), np.concatenate([hi, hi]), len(pc.lo),
                                   np.concatenate([j, j]))
         ys, ye, us, ue = y[:n], y[n:], u[:n], u[n:]

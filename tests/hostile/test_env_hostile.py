@@ -148,6 +148,7 @@ def test_a_scenario_too_short_for_the_window_is_refused(tmp_path):
     f = tmp_path / "short.toml"
     f.write_text("[train.a]\nscenario = { duration = 0.5 }\n[heldout.b]\nscenario = { duration = 2.5 }\n",
                  encoding="utf-8")
-    e = SemiActiveEnv(scenarios=f, plant="analytic")
-    with pytest.raises(ParameterError, match="the post-passage window starts"):
-        e.reset(seed=0)
+    # Refused when the scenario file is read (the benchmark's own check), before any episode.
+    with pytest.raises(ParameterError, match=r"short.toml: scenario \[train.a\]: scenario.duration = 0.5 s is "
+                                             "invalid: the post-passage window starts"):
+        SemiActiveEnv(scenarios=f, plant="analytic").reset(seed=0)

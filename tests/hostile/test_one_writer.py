@@ -27,6 +27,7 @@ ALLOWED = {
     "numba's kernel-cache stamp (hash of the kernel sources), a cache file, not an output": [
         ("hoist_mj/kernels/cache.py", "write_text"), ("hoist_kernels/cache.py", "write_text")],
     "canonical text hashed into a cache key, never written": [("hoist_mj/studies/cache_key.py", "json.dumps")],
+    "a policy file's bytes built in memory, then written by io_safe.write_bytes": [("controllers/policy.py", "savez")],
 }
 _ALLOWED_PAIRS = {pair for pairs in ALLOWED.values() for pair in pairs}
 
