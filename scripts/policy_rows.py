@@ -43,6 +43,11 @@ def main(argv=None) -> int:
             "heldout_mean": entry["heldout_mean"], "train_score": entry["train_score"], "heldout": entry["heldout"],
             "others_heldout_mean": {n: board["controllers"][n]["heldout_mean"] for n in ranked if n != "policy"},
         }
+        # a path inside the checkout is stored relative to it, so the shipped file names no one's machine
+        scenarios = meta["leaderboard"]["scenarios"]
+        src = scenarios.get("source") if isinstance(scenarios, dict) else None
+        if src and Path(src).is_absolute() and Path(src).resolve().is_relative_to(ROOT):
+            scenarios["source"] = Path(src).resolve().relative_to(ROOT).as_posix()
         meta["leaderboard"]["on_other_hardware"] = _on_other_hardware(label, board)
         write_json(meta_path, meta)
         print(f"{label}: policy ranks {meta['leaderboard']['rank']} of {len(ranked)}, held-out "
