@@ -556,7 +556,8 @@ def test_run_warnings_name_the_event_the_shoe_and_the_time():
     events = {"contact_lost": True, "contact_losses": [
         {"shoe": 3, "start_s": 0.9, "end_s": 1.0, "duration_s": 0.1, "recovered": True},
         {"shoe": 2, "start_s": 0.5, "end_s": 8.0, "duration_s": 7.5, "recovered": False}],
-        "end_stop_hit": [1, 4], "energy_runaway": True, "max_lateral_energy_j": 2.0e4, "fault_energy_scale_j": 1.2e3}
+        "end_stop_hit": [1, 4], "energy_runaway": True, "max_lateral_energy_j": 2.0e4, "fault_energy_scale_j": 1.2e3,
+        "face_unresolved": ["faults[0] (bump): its crest lasts 1.2 ticks"]}
     w = sweep.run_warnings(events)
     assert [x["event"] for x in w] == list(sweep.WARNING_EVENTS)
     assert w[0]["shoe"] == 2 and w[0]["t_s"] == 0.5
@@ -565,6 +566,7 @@ def test_run_warnings_name_the_event_the_shoe_and_the_time():
     assert "contact lost: shoe 3 off its guide from t = 0.900 s" in w[0]["text"]
     assert w[1]["text"].startswith("end stop hit: shoe 1") and "shoe 4" in w[1]["text"]
     assert w[2]["text"].startswith("energy runaway")
+    assert w[3]["text"] == "guide face unresolved: faults[0] (bump): its crest lasts 1.2 ticks"
     clean = {"contact_lost": False, "contact_losses": [], "end_stop_hit": [], "energy_runaway": False}
     assert sweep.run_warnings(clean) == [] and sweep.run_warnings(None) == []
 

@@ -15,6 +15,7 @@ import traceback
 from pathlib import Path
 
 from hoist_mj import __version__
+from hoist_mj.cli import dataset_cmd, detectors_cmd
 from hoist_mj.cli.common import EXIT_WARNINGS  # noqa: F401 (the names the command modules used to import from here)
 from hoist_mj.cli.common import common_args as _common
 from hoist_mj.cli.common import controller_names as _controller_names
@@ -397,6 +398,10 @@ COMMANDS = {
                "out/survey", _survey_args),
     "analytic": (cmd_analytic, "run the analytic state-space model on the scenario (Figs 3-4)", "out/analytic",
                  None),
+    "dataset": (dataset_cmd.cmd_dataset, "build a labelled guide-fault dataset (Parquet) from a spec, locally or on "
+                "Dask", "out/dataset", dataset_cmd.add_dataset_arguments),
+    "detectors": (detectors_cmd.cmd_detectors, "score fault detectors on a dataset: fitted on train, leaderboards on "
+                  "test and shift", "out/detectors", detectors_cmd.add_detectors_arguments),
 }
 
 

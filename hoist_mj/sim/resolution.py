@@ -153,6 +153,6 @@ def _short(short: list[tuple[str, float, float, float]], dt: float) -> str:
     label, event, travel, need = short[0]
     names = ", ".join(e[0] for e in short[:4]) + (f" and {len(short) - 4} more" if len(short) > 4 else "")
     return (f"{len(short)} fault(s) too short for the control tick ({names}): the shortest, {label}, lasts "
-            f"{event / travel:.2g} ticks ({event * 1e3:.3g} mm at {travel * 1e3:.3g} mm of travel a tick; allowed "
+            f"{event / travel:.3g} ticks ({event * 1e3:.3g} mm at {travel * 1e3:.3g} mm of travel a tick; allowed "
             f"{need:g}); both models see a fault once a tick, so these numbers depend on the tick: "
             f"control_period <= {dt * event / (need * travel):.2g} s resolves them all")

@@ -1,9 +1,10 @@
-"""Which of a run's events make a sweep case a warning (contact lost, end stop hit, energy runaway), each in one line.
+"""Which of a run's events make a sweep case a warning (contact lost, end stop hit, energy runaway, a guide
+face the tick cannot resolve), each in one line.
 
 A run with such an event finished and has numbers, but they describe a
 machine that left the model's intended regime (a roller off its guide, a shoe
 on its end stop, the lateral energy growing far beyond what the fault can put
-in), so the sweep records it with status ``warning``, not ``ok``.
+in, a fault too short for the control tick), so the sweep records it with status ``warning``, not ``ok``.
 
 The plants report their events in ``SimResult.meta["events"]``;
 :func:`run_warnings` is the one place the sweep reads them, through the
@@ -12,13 +13,14 @@ plants' own record (:class:`hoist_mj.sim.events.Events`).
 
 from __future__ import annotations
 
-from hoist_mj.sim.events import EVENT_CONTACT_LOST, EVENT_END_STOP, EVENT_RUNAWAY, Events
+from hoist_mj.sim.events import EVENT_CONTACT_LOST, EVENT_END_STOP, EVENT_FACE, EVENT_RUNAWAY, Events
 
 #: The events that make a warning, in the order they are listed.
-WARNING_EVENTS = ("contact_lost", "end_stop_hit", "energy_runaway")
+WARNING_EVENTS = ("contact_lost", "end_stop_hit", "energy_runaway", "face_unresolved")
 
 
-_KEYS = {EVENT_CONTACT_LOST: "contact_lost", EVENT_END_STOP: "end_stop_hit", EVENT_RUNAWAY: "energy_runaway"}
+_KEYS = {EVENT_CONTACT_LOST: "contact_lost", EVENT_END_STOP: "end_stop_hit", EVENT_RUNAWAY: "energy_runaway",
+         EVENT_FACE: "face_unresolved"}
 
 
 def run_warnings(events: dict | None) -> list[dict]:
@@ -41,7 +43,7 @@ def run_warnings(events: dict | None) -> list[dict]:
                                                                   else None))
     where = {"contact_lost": (first_loss.shoe, first_loss.start) if first_loss else (None, None),
              "end_stop_hit": (first_stop[1], first_stop[0]),
-             "energy_runaway": (None, ev.energy_runaway_time_s)}
+             "energy_runaway": (None, ev.energy_runaway_time_s), "face_unresolved": (None, None)}
     return [{"event": key, "shoe": where[key][0], "t_s": where[key][1], "text": "; ".join(lines[key])}
             for key in WARNING_EVENTS if key in lines]
 
