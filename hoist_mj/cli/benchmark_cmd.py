@@ -13,7 +13,7 @@ from hoist_mj.studies.benchmark import LEADERBOARDS
 from hoist_mj.studies.metrics import pct_text
 
 DEFAULT_BUDGET = 20
-#: Largest seed: optuna's sampler takes 0 to 2**32 - 1, and controller i uses seed + i.
+#: Largest seed: the tuners' seeds are drawn from it and each law's name (benchmark.tuner_seed).
 MAX_SEED = 2 ** 32 - 1
 
 
@@ -33,7 +33,7 @@ def add_benchmark_arguments(p) -> None:
     p.add_argument("--leaderboards", default=",".join(LEADERBOARDS), metavar="LIST",
                    help="which leaderboards: ideal (the paper's assumptions), realistic (damper lag and real sensors)")
     p.add_argument("--plant", default="prototype", help="plant the laws are tuned and scored on (default prototype)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the tuner (controller i uses seed + i)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the tuners (each law's is drawn from it and its name)")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--workers", type=int, metavar="N",
                    help=f"local worker processes (default: all {os.cpu_count()} cores; 1 = serial, in process)")
@@ -100,9 +100,8 @@ def cmd_benchmark(args) -> int:
                              f"{', '.join(LEADERBOARDS)}")
     check_plant(args.plant)
     names = controller_names(args.controllers, "--controllers") if args.controllers else list(controllers.NAMES)
-    if not 0 <= args.seed <= MAX_SEED - len(names):
-        raise ParameterError(f"--seed {args.seed} is invalid: allowed an integer from 0 to {MAX_SEED - len(names)} "
-                             f"(controller i is tuned with seed + i; the tuner takes 0 to 2**32 - 1)")
+    if not 0 <= args.seed <= MAX_SEED:
+        raise ParameterError(f"--seed {args.seed} is invalid: allowed an integer from 0 to {MAX_SEED}")
     spec = spec_from_args(args)  # a bad --workers is refused before --out is created
     base = load_args_config(args)
     scen = load_scenarios(args.scenarios, base=config_to_dict(base))

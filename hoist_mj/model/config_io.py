@@ -29,6 +29,7 @@ Override keys (sweeps, :func:`with_overrides`): ``"hoist.m"``,
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import re
 import tomllib
@@ -114,6 +115,20 @@ def resolve_files(data: dict, base_dir: str | Path | None) -> dict:
     if isinstance(out.get("faults"), list):
         out["faults"] = [{**t, "file": resolve_file_value(t["file"], base_dir)} if isinstance(t, dict) and "file" in t
                          else t for t in out["faults"]]
+    return out
+
+
+def merge_sections(base: dict, over: dict) -> dict:
+    """``over`` (a dict in the TOML layout) applied over ``base``: nested tables merged, everything else replaced.
+
+    Neither argument is changed; the result shares nothing with them.
+    """
+    out = copy.deepcopy(base)
+    for key, value in over.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = merge_sections(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
     return out
 
 

@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from hoist_mj.errors import ParameterError, UserError
-from hoist_mj.model.config_io import config_from_dict, config_to_dict, read_toml, resolve_files
+from hoist_mj.model.config_io import config_from_dict, config_to_dict, merge_sections, read_toml, resolve_files
 
 #: Weights of the objective: RMS and peak acceleration, each normalised by no control.
 W_RMS = 0.5
@@ -58,16 +58,6 @@ class ScenarioSet:
     train: dict[str, dict]
     heldout: dict[str, dict]
     source: str = "built-in"
-
-
-def _merge(base: dict, over: dict) -> dict:
-    out = copy.deepcopy(base)
-    for key, value in over.items():
-        if isinstance(value, dict) and isinstance(out.get(key), dict):
-            out[key] = _merge(out[key], value)
-        else:
-            out[key] = copy.deepcopy(value)
-    return out
 
 
 #: The config sections a leaderboard sets for every scenario (its hardware): never the scenario's own.
@@ -110,7 +100,7 @@ def load_scenarios(path: str | Path | None, base: dict | None = None) -> Scenari
             if not isinstance(scen, dict):
                 raise ParameterError(f"{where} must be a table of config sections")
             scen = resolve_files(scen, folder)
-            merged = _merge({k: v for k, v in base.items() if not ({"fault", "faults"} & set(scen) and
+            merged = merge_sections({k: v for k, v in base.items() if not ({"fault", "faults"} & set(scen) and
                                                                   k in ("fault", "faults"))}, scen)
             try:
                 cfg = config_from_dict(merged)
@@ -336,6 +326,18 @@ def train_score(runner: Runner, name: str, params: dict, scenarios: dict[str, di
     return float("inf") if value is None else value
 
 
+def tuner_seed(seed: int, name: str) -> int:
+    """The tuner's seed for controller ``name`` under the benchmark's ``seed`` (0 to 2**32 - 1).
+
+    Drawn from both (numpy's ``SeedSequence`` over the seed and the name's bytes), so a law's
+    tuning does not depend on which other laws run or in what order: registering a new law
+    leaves every other row as it was.
+    """
+    import numpy as np
+
+    return int(np.random.SeedSequence([int(seed), *name.encode()]).generate_state(1)[0])
+
+
 def tune(runner: Runner, name: str, space: dict, budget: int, scenarios: dict[str, dict],
          baselines: dict[str, dict], plant: str, seed: int) -> Tuned:
     """Tune ``name``'s parameters in ``space`` ({param: (low, high, "log" | "linear", default)}) with ``budget`` trials.
@@ -394,9 +396,9 @@ def run_benchmark(names: list[str], scenarios: ScenarioSet, budget: int, out: Pa
                              "scenarios": {"train": sorted(train), "heldout": sorted(held),
                                            "source": scenarios.source},
                              "realism": realism, "hardware": describe_hardware(realism), "controllers": {}}
-    for i, name in enumerate(names):
+    for name in names:
         space = controllers.tuning_space(name, config_from_dict(next(iter(train.values()))))
-        t = tune(runner, name, space, budget, train, base_train, plant, seed + i)
+        t = tune(runner, name, space, budget, train, base_train, plant, tuner_seed(seed, name))
         params = _params_tuple(t.tuned_params)
         res = runner.run([Evaluation(name, params, s, cfg, plant) for s, cfg in held.items()])
         heldout = {}

@@ -32,7 +32,7 @@ def _bench(toml, tmp_path, scen: str, *extra: str) -> int:
 
 
 @pytest.mark.parametrize("extra, match", [
-    (("--seed", "-3"), r"--seed -3 is invalid: allowed an integer from 0 to 4294967293"),
+    (("--seed", "-3"), r"--seed -3 is invalid: allowed an integer from 0 to 4294967295"),
     (("--seed", str(2 ** 32)), r"--seed 4294967296 is invalid"),
 ])
 def test_a_seed_the_tuner_cannot_take_is_refused_first(tmp_path, toml, capsys, no_runs, extra, match):
@@ -76,3 +76,13 @@ def test_the_ideal_board_is_ideal_whatever_the_config_says_and_records_its_hardw
     assert ideal["controllers"]["skyhook"]["heldout"]["b"]["rms"] == summarize(
         cosim.run(cfg, "skyhook", plant_kind="analytic"), cfg)["rms"]
     assert benchmark.hardware("ideal")["sensors"]["acc_noise"] == 0.0
+
+
+def test_a_laws_tuner_seed_depends_on_the_seed_and_its_name_only():
+    # Registering a law must not move another law's row: its tuner seed is no place in a list.
+    from hoist_mj.studies.benchmark import tuner_seed
+
+    seeds = {(s, n): tuner_seed(s, n) for s in (0, 1, 2 ** 32 - 1) for n in ("pid", "skyhook", "policy")}
+    assert len(set(seeds.values())) == len(seeds)
+    assert all(0 <= v < 2 ** 32 for v in seeds.values())
+    assert tuner_seed(0, "pid") == seeds[(0, "pid")]  # a pure function
