@@ -428,7 +428,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    parser = build_parser()
+    try:
+        # Building the parser imports every command's module (scipy among them: seconds on a loaded machine).
+        parser = build_parser()
+    except KeyboardInterrupt:
+        print("hoist-mj: interrupted", file=sys.stderr)
+        return 130
     args = parser.parse_args(argv)
     try:
         if COMMANDS[args.command][2] is not None:
