@@ -49,26 +49,30 @@ OK, REFUSED = 0, 1
 class Chain:
     """The compiled parts of one run: the law, the actuator, and the optional sensor chain and damper lag."""
 
-    law: LawKernel
+    law: LawKernel | None
     actuator: ActuatorKernel
     sensors: StageKernel | None = None
     lag: StageKernel | None = None
 
     @property
     def reads_acc(self) -> bool:
-        """Whether the law reads the acceleration (so the plant must provide it)."""
-        return bool(self.law.reads_acc)
+        """Whether the law reads the acceleration (so the plant must provide it); without a law (the commands
+        come from outside the loop, :func:`sense` and :func:`actuate` called apart) whoever sees the
+        observation may read it: True."""
+        return True if self.law is None else bool(self.law.reads_acc)
 
     def pack(self) -> tuple[np.ndarray, np.ndarray]:
         """``(iw, w)`` for :func:`step`, the parts' parameters and states copied (the descriptions stay as given)."""
         iw = np.zeros(IW_SIZE, dtype=np.int64)
-        iw[C_LAW] = self.law.address
+        law = self.law
+        iw[C_LAW] = 0 if law is None else law.address
         iw[C_CHECK], iw[C_FORCE] = self.actuator.check_address, self.actuator.force_address
         iw[C_SENSORS] = 0 if self.sensors is None else self.sensors.address
         iw[C_LAG] = 0 if self.lag is None else self.lag.address
         empty = np.zeros(0)
         sensors, lag = self.sensors, self.lag
-        parts = ((C_LAW_PARAMS, self.law.params), (C_LAW_STATE, self.law.state),
+        parts = ((C_LAW_PARAMS, empty if law is None else law.params),
+                 (C_LAW_STATE, empty if law is None else law.state),
                  (C_ACT_PARAMS, self.actuator.params),
                  (C_SENSORS_PARAMS, empty if sensors is None else sensors.params),
                  (C_SENSORS_STATE, empty if sensors is None else sensors.state),
@@ -85,17 +89,22 @@ class Chain:
 
 
 @kernel_jit(types.int64(types.int64[::1], types.float64[::1]))
-def step(iw, w):
-    """One tick of the chain on the observation at ``w[W_TRUE:]``: :data:`OK` or :data:`REFUSED`."""
+def sense(iw, w):
+    """Stage 1, the sensor chain (if any) on the observation at ``w[W_TRUE:]``: what the law sees, at
+    :data:`W_SEEN` (or the true observation itself when there is no sensor chain: the offset returned)."""
+    if iw[C_SENSORS] == 0:
+        return W_TRUE
+    call_kernel(iw[C_SENSORS], w[W_TRUE:W_TRUE + OBS_SIZE], w[iw[C_SENSORS_PARAMS]:iw[C_SENSORS_STATE]],
+                w[iw[C_SENSORS_STATE]:iw[C_LAG_PARAMS]], w[W_SEEN:W_SEEN + OBS_SIZE])
+    return W_SEEN
+
+
+@kernel_jit(types.int64(types.int64[::1], types.float64[::1]))
+def actuate(iw, w):
+    """Stages 3 to 5 on the commands at :data:`W_COMMAND`: the actuator's check (:data:`REFUSED`: nothing
+    else done, no state changed), the damper lag (if any) and the forces at :data:`W_FORCE`; :data:`OK`."""
     true_obs = w[W_TRUE:W_TRUE + OBS_SIZE]
-    seen = true_obs
-    if iw[C_SENSORS] != 0:
-        seen = w[W_SEEN:W_SEEN + OBS_SIZE]
-        call_kernel(iw[C_SENSORS], true_obs, w[iw[C_SENSORS_PARAMS]:iw[C_SENSORS_STATE]],
-                    w[iw[C_SENSORS_STATE]:iw[C_LAG_PARAMS]], seen)
     command = w[W_COMMAND:W_COMMAND + 4]
-    call_kernel(iw[C_LAW], seen, w[iw[C_LAW_PARAMS]:iw[C_LAW_STATE]], w[iw[C_LAW_STATE]:iw[C_ACT_PARAMS]],
-                command)
     act_params = w[iw[C_ACT_PARAMS]:iw[C_SENSORS_PARAMS]]
     force = w[W_FORCE:W_FORCE + 4]
     if call_kernel(iw[C_CHECK], true_obs, command, act_params, force) != 0:
@@ -106,3 +115,16 @@ def step(iw, w):
         call_kernel(iw[C_LAG], command, w[iw[C_LAG_PARAMS]:iw[C_LAG_STATE]], w[iw[C_LAG_STATE]:iw[C_END]], current)
     call_kernel(iw[C_FORCE], true_obs, current, act_params, force)
     return OK
+
+
+@kernel_jit(types.int64(types.int64[::1], types.float64[::1]))
+def step(iw, w):
+    """One tick of the chain on the observation at ``w[W_TRUE:]``: :data:`OK` or :data:`REFUSED`.
+
+    :func:`sense`, the law on what it sees, then :func:`actuate`; a loop whose commands come from
+    outside (the Gymnasium environment's actions) calls the two halves itself.
+    """
+    seen = sense(iw, w)
+    call_kernel(iw[C_LAW], w[seen:seen + OBS_SIZE], w[iw[C_LAW_PARAMS]:iw[C_LAW_STATE]],
+                w[iw[C_LAW_STATE]:iw[C_ACT_PARAMS]], w[W_COMMAND:W_COMMAND + 4])
+    return actuate(iw, w)

@@ -39,12 +39,17 @@ wall time; best of ``--repeat`` runs (the least disturbed by other load).
 * ``env``: the Gymnasium environment (``hoist_mj/SemiActive-v0``) over the same
   scenario, one step per control tick, against the bare physics per tick and the
   compiled loop per tick, in interleaved rounds: ``env_steps_per_s`` (the
-  environment itself; target >= 10 000), ``env_made_steps_per_s`` (through
-  ``gymnasium.make``'s wrappers), ``env_over_bare_physics``,
+  environment itself, its default engine: one compiled call per step; target >= 10 000),
+  ``env_made_steps_per_s`` (through ``gymnasium.make``'s wrappers), ``env_over_bare_physics``,
   ``env_over_compiled_pid`` (a compiled law that also reads the acceleration, as
   every observation does; target <= 2), ``env_over_compiled_fuzzy``,
-  ``env_realistic_steps_per_s`` (lag and sensors in Python), and
+  ``env_realistic_steps_per_s`` (damper lag and sensor chain, compiled too), and
   ``policy_cosim_over_bare_physics`` (the shipped ideal policy on the compiled engine);
+  where a step's time goes: ``env_compiled_call_us_per_step`` (the compiled call alone,
+  ``CommandTicks.step``, over the same episode) and ``env_python_us_per_step`` (the rest:
+  the Gymnasium API, the action's check, the info dict); ``env_python_engine_steps_per_s``
+  (``engine="python"``: the parts stepped in Python, as before the compiled step),
+  ``env_python_engine_over_env`` and ``env_analytic_steps_per_s`` (the analytic plant);
 * ``training``: Stable-Baselines3 training throughput on the environment (the
   ``rl`` extra; skipped without it): ``training_ppo_steps_per_s``,
   ``training_sac_steps_per_s`` (one gradient step per environment step), one torch thread;
@@ -309,6 +314,8 @@ def bench_env(cfg: Config, repeat: int) -> dict:
     raw = _bench_env(cfg)
     made = _bench_env(cfg, made=True)
     real = _bench_env(cfg, hardware="realistic")
+    slow = _bench_env(cfg, engine="python")
+    analytic = _bench_env(cfg, plant="analytic")
     plant = cosim.make_plant(cfg, "prototype")
     m, d = plant.model, plant.data
     steps = cfg.scenario.n_ticks * cfg.scenario.substeps
@@ -318,8 +325,18 @@ def bench_env(cfg: Config, repeat: int) -> dict:
         mujoco.mj_resetDataKeyframe(m, d, plant.key_id)
         mujoco.mj_step(m, d, steps)
 
+    def calls() -> int:  # the compiled call of each step alone (the episode's ticks, as env.step makes them)
+        raw.reset(seed=0)
+        ticks = raw._ep.ticks
+        ticks.command[:] = action
+        k = 0
+        while ticks.step(k) == 0:
+            k += 1
+        return k + 1
+
     runs = {"bare": bare, "env": lambda: _episode(raw, action), "made": lambda: _episode(made, action),
-            "realistic": lambda: _episode(real, action),
+            "realistic": lambda: _episode(real, action), "calls": calls, "python": lambda: _episode(slow, action),
+            "analytic": lambda: _episode(analytic, action),
             "pid": lambda: cosim.run(cfg, controllers.make("pid", cfg), plant),
             "fuzzy": lambda: cosim.run(cfg, controllers.make("fuzzy_skyhook", cfg), plant)}
     try:
@@ -342,7 +359,12 @@ def bench_env(cfg: Config, repeat: int) -> dict:
            "env_us_per_step": 1e6 * best["env"] / n, "bare_physics_us_per_tick": 1e6 * best["bare"] / n,
            "env_over_bare_physics": best["env"] / best["bare"], "env_over_compiled_pid": best["env"] / best["pid"],
            "env_over_compiled_fuzzy": best["env"] / best["fuzzy"],
-           "env_over_compiled_pid_median_of_rounds": float(np.median(np.array(times["env"]) / np.array(times["pid"])))}
+           "env_over_compiled_pid_median_of_rounds": float(np.median(np.array(times["env"]) / np.array(times["pid"]))),
+           "env_compiled_call_us_per_step": 1e6 * best["calls"] / n,
+           "env_python_us_per_step": 1e6 * (best["env"] - best["calls"]) / n,
+           "env_python_engine_steps_per_s": n / best["python"],
+           "env_python_engine_over_env": best["python"] / best["env"],
+           "env_analytic_steps_per_s": n / best["analytic"]}
     if policy is not None:
         out["policy_cosim_over_bare_physics"] = best["policy"] / best["bare"]
     return out

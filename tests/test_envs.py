@@ -225,7 +225,9 @@ def test_a_contact_loss_ends_the_episode_with_terminated(tmp_path):
 
 
 def test_a_divergence_ends_the_episode_with_terminated(scen, monkeypatch):
-    env = SemiActiveEnv(scenarios=scen)
+    # The Python path (its plant.advance replaced); a real divergence on the compiled path:
+    # tests/test_env_compiled.py.
+    env = SemiActiveEnv(scenarios=scen, engine="python")
     env.reset(seed=0, options={"scenario": "step"})
     for _ in range(10):
         env.step(np.zeros(4))

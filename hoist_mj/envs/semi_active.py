@@ -8,6 +8,18 @@ registered plants (``hoist_mj.sim.plants``), one control tick per
 ``cosim.run`` records for that law, to the last bit on the Python engine
 (``tests/test_envs.py``).
 
+Two engines, as ``cosim.run``'s: ``engine="auto"`` (the default) makes each
+step one compiled call (``plant.compiled().command_ticks``,
+:class:`hoist_mj.sim.compiled.CommandTicks`: the same compiled parts as the
+compiled loop, the tick cut where the law would answer, with the reward's
+terms and the contact watch in a compiled monitor,
+:mod:`hoist_mj.kernels.env_monitor`) when the plant, the actuation, the damper
+lag and the sensor chain all have compiled forms, and steps them in Python
+otherwise (a plant without ``compiled``, a subclass overriding a method the
+compiled form stands in for); ``engine="python"`` always steps them in Python.
+The two give the same observations, rewards and ends (``tests/test_env_compiled.py``);
+``reset``'s ``info["engine"]`` says which ran.
+
 Observation (``Box``, float64, shape (18,)): what a controller's
 :class:`controllers.Observation` holds, through the configured sensor chain
 (so a policy sees what a real controller sees), in the layout of the
@@ -90,6 +102,9 @@ OBS_LOW = np.concatenate([[0.0], -OBS_HIGH[1:]])
 ACTOR = "SemiActiveEnv action"
 #: Episodes' plants kept built, by scenario (a fault distribution's episodes are built afresh each time).
 _MAX_CACHED = 16
+#: The env's engines (``cosim.run``'s names).
+ENGINES = ("auto", "python")
+_FLOAT64 = np.dtype(np.float64)
 
 
 def _check_weight(name: str, value, unit: str) -> float:
@@ -102,7 +117,7 @@ def _check_weight(name: str, value, unit: str) -> float:
 class _Episode:
     """One scenario, ready to step: its config, plant, tick parts, reward and uncontrolled baseline."""
 
-    def __init__(self, name: str, cfg_dict: dict, plant_kind: str, scene: bool, reward_args: dict):
+    def __init__(self, name: str, cfg_dict: dict, plant_kind: str, scene: bool, reward_args: dict, engine: str):
         from hoist_mj.sim.actuation import make_actuation
         from hoist_mj.sim.loop import TickParts
         from hoist_mj.sim.plants import make_plant
@@ -121,6 +136,28 @@ class _Episode:
         self.baseline = baseline_metrics(self.config, self.plant)
         self.reward = Reward(self.config, self.baseline, **reward_args)
         self.last = self.config.scenario.n_ticks
+        self.dt = self.config.scenario.control_period
+        # A loss is real once it lasts longer than a rim bounce (as hoist_mj.sim.events counts them).
+        self.off_limit = RIM_BOUNCE_MAX_S / self.dt * (1.0 + 1e-9)
+        self.ticks = self._command_ticks() if engine == "auto" else None
+
+    def _command_ticks(self):
+        """The compiled form of a step (``CommandTicks``), or ``None`` when a part has none."""
+        from hoist_mj.sim.compiled import command_parts
+
+        parts = self.parts
+        found = command_parts(self.plant, parts.actuation, parts.lag, parts.sensors, self.last)
+        if found is None:
+            return None
+        from hoist_kernels.parts import StageKernel
+        from hoist_mj.kernels import env_monitor as em
+
+        form, chain = found
+        rw = self.reward
+        params = em.params(rw.first, rw.n_window, rw.kind, rw._rms, rw._peak, rw._squared, rw.energy_penalty,
+                           rw.dt, rw._chatter, CONTACT_LOST_FORCE, self.off_limit)
+        monitor = StageKernel(em.monitor, params=params, state=np.zeros(em.STATE_SIZE))
+        return form.command_ticks(chain, monitor, em.OUT_SIZE)
 
 
 class SemiActiveEnv(gymnasium.Env):
@@ -145,6 +182,8 @@ class SemiActiveEnv(gymnasium.Env):
         a divergence (score units, default 1: as bad as no control again).
     randomize_noise : draw each episode's sensor-noise seed from the episode seed (default False: the
         scenario's own ``sensors.seed``, as the benchmark runs it).
+    engine : ``"auto"`` (default: each step one compiled call when every part has a compiled form) or
+        ``"python"`` (the parts stepped in Python; the reference the compiled steps are held to).
     render_mode : ``None`` or ``"rgb_array"`` (prototype only).
     render_width, render_height : picture size (px).
     camera : ``"container"`` or ``"shoe_N"`` (``hoist_mj.views.render.CAMERAS``).
@@ -155,7 +194,8 @@ class SemiActiveEnv(gymnasium.Env):
     def __init__(self, scenarios=None, role: str = "train", faults=None, hardware="ideal", plant: str = "prototype",
                  config=None, reward: str = "score", energy_penalty: float = 0.0, chatter_penalty: float = 0.0,
                  failure_penalty: float = 1.0, randomize_noise: bool = False, render_mode: str | None = None,
-                 render_width: int = 480, render_height: int = 360, camera: str = "container"):
+                 render_width: int = 480, render_height: int = 360, camera: str = "container",
+                 engine: str = "auto"):
         from hoist_mj.sim.plants import check_plant
 
         from .episodes import EpisodeSource
@@ -180,6 +220,10 @@ class SemiActiveEnv(gymnasium.Env):
             for name, value in (("render_width", render_width), ("render_height", render_height)):
                 if isinstance(value, bool) or not isinstance(value, int) or value < 2:
                     raise ParameterError(f"SemiActiveEnv.{name} = {value!r} px is invalid: allowed an integer >= 2")
+        if not isinstance(engine, str) or engine not in ENGINES:
+            raise ParameterError(f"SemiActiveEnv.engine = {engine!r} is invalid: allowed one of "
+                                 f"{', '.join(map(repr, ENGINES))}")
+        self.engine = engine
         if not isinstance(randomize_noise, bool):
             raise ParameterError(f"SemiActiveEnv.randomize_noise = {randomize_noise!r} is invalid: allowed True "
                                  "or False")
@@ -205,7 +249,7 @@ class SemiActiveEnv(gymnasium.Env):
         cached = self.source.faults is None and not self.randomize_noise
         if cached and name in self._episodes:
             return self._episodes[name]
-        ep = _Episode(name, cfg_dict, self.plant_kind, self.render_mode is not None, self._reward_args)
+        ep = _Episode(name, cfg_dict, self.plant_kind, self.render_mode is not None, self._reward_args, self.engine)
         if cached:
             if len(self._episodes) >= _MAX_CACHED:
                 self._episodes.pop(next(iter(self._episodes)))
@@ -237,15 +281,18 @@ class SemiActiveEnv(gymnasium.Env):
             self._frames = None
         ep.parts.reset()
         ep.reward.reset()
-        ep.plant.reset()
         self._k = 0
+        self._done = False
+        if ep.ticks is not None:
+            ep.ticks.reset()
+            self._obs = ep.ticks.seen.copy()
+            return self._obs, {"scenario": name, "t": 0.0, "engine": "compiled"}
+        ep.plant.reset()
         self._off = [0, 0, 0, 0]
         self._any_off = False
-        # A loss is real once it lasts longer than a rim bounce (as hoist_mj.sim.events counts them).
-        self._off_limit = RIM_BOUNCE_MAX_S / ep.config.scenario.control_period * (1.0 + 1e-9)
-        self._done = False
+        self._off_limit = ep.off_limit
         self._r = ep.plant.read()
-        return self._observe(), {"scenario": name, "t": 0.0}
+        return self._observe(), {"scenario": name, "t": 0.0, "engine": "python"}
 
     def _observe(self) -> np.ndarray:
         r, parts = self._r, self._ep.parts
@@ -274,6 +321,8 @@ class SemiActiveEnv(gymnasium.Env):
         ep = self._ep
         if ep is None or self._done:
             raise ParameterError("SemiActiveEnv.step: call reset() first (the episode has not started or has ended)")
+        if ep.ticks is not None:
+            return self._step_compiled(ep, action)
         k, r, plant = self._k, self._r, ep.plant
         command, force = ep.parts.forces(action, ACTOR, k, r)
         plant.set_damper_forces(force)
@@ -307,6 +356,46 @@ class SemiActiveEnv(gymnasium.Env):
         self._k = k + 1
         self._r = plant.read()
         return self._observe(), reward, False, False, info
+
+    def _step_compiled(self, ep: _Episode, action):
+        """:meth:`step` as one compiled call (``CommandTicks.step``): the same checks, numbers and ends."""
+        from hoist_kernels.tick import LAST, STOPPED
+
+        ticks, k = ep.ticks, self._k
+        if type(action) is np.ndarray and action.dtype is _FLOAT64 and action.shape == (4,):
+            ticks.command[:] = action  # the kernel's check refuses NaN and values out of range
+        else:  # converted and checked as the Python path does (shape, type, range: its one message)
+            ticks.command[:] = ep.parts.actuation.check(action, ACTOR, k, k * ep.dt)
+        terminated = truncated = False
+        info = {"t": k * ep.dt}
+        try:
+            status = ticks.step(k)
+        except (FloatingPointError, RuntimeError) as exc:
+            status = None
+            terminated = True
+            info.update(event="diverged", message=str(exc))
+        if status == 1:  # refused: nothing changed; the actuation's own message
+            ep.parts.actuation.check(action, ACTOR, k, k * ep.dt)
+            raise AssertionError(f"the compiled check refused currents at tick {k} that the actuation accepts")
+        rec = ticks.record
+        reward, shoe, score = ticks.out.tolist()
+        info.update(acc=float(rec[1]), damper_force=ticks.force.copy(), scenario=ep.name)
+        if status == 0:
+            self._k = k + 1
+            obs = self._obs = ticks.seen.copy()
+            return obs, reward, False, False, info
+        if status == STOPPED:
+            terminated = True
+            info.update(event="contact lost", shoe=int(shoe))
+        elif status == LAST:
+            truncated = True
+        elif not terminated:
+            raise AssertionError(f"compiled env step: status {status} at tick {k}")
+        if terminated:
+            reward -= self.failure_penalty
+        self._done = True
+        info["score"] = score
+        return self._obs.copy(), reward, terminated, truncated, info
 
     # ------------------------------------------------------------------ pictures
     def render(self):

@@ -15,14 +15,23 @@ bit.  Each tick ``k``:
 3. the observation from ``sensordata`` (addresses found by name once), the
    control chain (:func:`hoist_kernels.chain.step`: sensors, law, check, lag,
    forces), the four forces into ``ctrl``, the commands and forces into ``out``;
-4. ``mj_step2`` (the acceleration stage and its sensors under the new forces,
-   then the integrator), every sensor into row ``k`` of ``hist``; on the last
-   tick the acceleration stage only (the run does not advance past it);
+4. ``mj_forwardSkip`` from the velocity stage (the acceleration stage and its
+   sensors under the new forces), every sensor into row ``k`` of ``hist``; on
+   the last tick nothing more (the run does not advance past it), else the
+   rest of the first physics step as ``Prototype.advance`` makes it: with an
+   implicit integrator ``mj_checkAcc`` and ``mj_implicit`` (``mj_step2``
+   without its acceleration stage, already current), else ``mj_step2``;
 5. ``mj_step`` for the remaining physics substeps of the period, with sensors
    disabled (nothing reads them inside a period; the dynamics never read
    sensors, so the state is the same to the last bit) when the address of the
    model's ``opt.disableflags`` is known (:func:`hoist_mj.sim.mujoco_api.disableflags_address`), and
    restored before the call returns.
+
+The tick is made of pieces (:func:`observe`, :func:`apply_forces`,
+:func:`finish_period`, :func:`check_period`) that :func:`command_tick` and
+:func:`observe_tick` share: the same tick with the commands given from
+outside, one tick per call (:mod:`hoist_kernels.tick`; the Gymnasium
+environment).
 
 ``k0 == k1`` makes only the checks of tick ``k0``.  The Python driver
 (``Prototype.compiled``) calls it in chunks: between chunks it sets up ticks
@@ -32,12 +41,13 @@ progress and lets Ctrl-C through.
 Layouts (named offsets below): ``iw`` (int64): MuJoCo's model and data
 addresses, the step functions' addresses, the ``disableflags`` address and
 the sensor bit, the velocity stage's number, whether the law reads the
-acceleration, the substeps after the first, the buffers' addresses and sizes
+acceleration, the substeps after the first, whether the integrator is
+implicit, the buffers' addresses and sizes
 (``sensordata``, ``ctrl``, ``qpos``, the warning counters, ``hist``, ``out``),
 the sensor addresses (acceleration; per shoe container velocity at the shoe,
 shoe lab velocity, buffer deflection and its rate), the four damper actuator
 ids, the three fatal warnings' indices, the ``qpos`` addresses of ``x_c`` and
-``theta``, and the last tick; ``w`` (float64): control period (s), the
+``theta``, the last tick, and the four roller-force sensor addresses; ``w`` (float64): control period (s), the
 clearance limits of ``x_c`` (m) and ``theta`` (rad).  Whoever calls keeps the
 buffers alive.
 """
@@ -49,7 +59,7 @@ import math
 import numpy as np
 from numba import carray, types
 
-from hoist_kernels import chain
+from hoist_kernels import chain, tick
 from hoist_kernels.cache import kernel_jit
 from hoist_kernels.indirect import call_c_md, call_c_mdii, float64_pointer, int32_pointer, int64_pointer
 from hoist_kernels.parts import OBS_ACC, OBS_DEFLECTION, OBS_DEFLECTION_RATE, OBS_T, OBS_V, OBS_VR
@@ -61,7 +71,8 @@ I_SD, I_N_SD, I_CTRL_BUF, I_N_CTRL, I_QPOS, I_N_QPOS, I_WARN, I_N_WARN, I_WARN_S
 I_ACC = 22
 I_CONT_V, I_SHOE_V, I_DEFLECTION, I_DEFLECTION_RATE, I_CTRL = 23, 27, 31, 35, 39
 I_WARNINGS, I_QPOS_X, I_QPOS_THETA, I_LAST = 43, 46, 47, 48
-IW_SIZE = 49
+I_CHECK_ACC, I_IMPLICIT_FN, I_IMPLICIT, I_ROLLER = 49, 50, 51, 52
+IW_SIZE = 56
 # w
 W_DT, W_LIMIT_X, W_LIMIT_THETA = range(3)
 W_SIZE = 3
@@ -75,25 +86,38 @@ def _buffer(arr: np.ndarray, dtype) -> tuple[int, int]:
 
 def layout(model, data, functions: dict[str, int], flags_address: int, sensor_bit: int, vel_stage: int,
            reads_acc: bool, rest: int, acc: int, cont_v, shoe_v, deflection, deflection_rate, dampers, warnings,
-           qpos_x: int, qpos_theta: int, limit_x: float, limit_theta: float, dt: float, hist: np.ndarray,
-           out: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(iw, w)`` for :func:`run_ticks` (the module docstring); ``hist`` ``(n, nsensordata)``, ``out`` ``(n, 8)``."""
+           qpos_x: int, qpos_theta: int, limit_x: float, limit_theta: float, dt: float, hist: np.ndarray | None,
+           out: np.ndarray | None, *, implicit: bool, roller=(0, 0, 0, 0), last: int | None = None
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """``(iw, w)`` for :func:`run_ticks` (the module docstring); ``hist`` ``(n, nsensordata)``, ``out`` ``(n, 8)``.
+
+    For :func:`command_tick` (which records nothing) ``hist`` and ``out`` are ``None`` and ``last`` is
+    the run's last tick; ``roller``: the roller-force sensor addresses it reads.
+    """
     iw = np.zeros(IW_SIZE, dtype=np.int64)
     iw[I_MODEL], iw[I_DATA] = model._address, data._address
     for slot, name in ((I_STEP1, "mj_step1"), (I_STEP2, "mj_step2"), (I_STEP, "mj_step"),
-                       (I_FORWARD_SKIP, "mj_forwardSkip")):
+                       (I_FORWARD_SKIP, "mj_forwardSkip"), (I_CHECK_ACC, "mj_checkAcc"),
+                       (I_IMPLICIT_FN, "mj_implicit")):
         iw[slot] = functions[name]
+    iw[I_IMPLICIT] = int(bool(implicit))
+    iw[I_ROLLER:I_ROLLER + 4] = roller
     iw[I_FLAGS], iw[I_SENSOR_BIT], iw[I_VEL_STAGE] = flags_address, sensor_bit, vel_stage
     iw[I_READS_ACC], iw[I_REST] = int(reads_acc), rest
     iw[I_SD], iw[I_N_SD] = _buffer(data.sensordata, np.float64)
     iw[I_CTRL_BUF], iw[I_N_CTRL] = _buffer(data.ctrl, np.float64)
     iw[I_QPOS], iw[I_N_QPOS] = _buffer(data.qpos, np.float64)
-    if hist.shape != (out.shape[0], data.sensordata.size) or out.shape[1:] != (8,):
-        raise ValueError(f"prototype loop: hist {hist.shape} and out {out.shape}: allowed (n, "
-                         f"{data.sensordata.size}) and (n, 8)")
-    iw[I_HIST] = _buffer(hist, np.float64)[0]
-    iw[I_OUT] = _buffer(out, np.float64)[0]
-    iw[I_LAST] = out.shape[0] - 1
+    if hist is None or out is None:
+        if hist is not out or last is None or last < 0:
+            raise ValueError("prototype loop: without hist and out (a command tick), give last >= 0")
+        iw[I_LAST] = last
+    else:
+        if hist.shape != (out.shape[0], data.sensordata.size) or out.shape[1:] != (8,):
+            raise ValueError(f"prototype loop: hist {hist.shape} and out {out.shape}: allowed (n, "
+                             f"{data.sensordata.size}) and (n, 8)")
+        iw[I_HIST] = _buffer(hist, np.float64)[0]
+        iw[I_OUT] = _buffer(out, np.float64)[0]
+        iw[I_LAST] = out.shape[0] - 1
     # The counters are one field of an array of structs: its first address and stride.
     number = data.warning.number
     if number.dtype != np.int32 or number.ndim != 1 or number.strides[0] % 4:
@@ -112,7 +136,7 @@ def layout(model, data, functions: dict[str, int], flags_address: int, sensor_bi
 
 
 @kernel_jit(types.int64(types.int64[::1], types.float64[::1]))
-def _check_period(iw, w):
+def check_period(iw, w):
     """The checks ``Prototype.advance`` makes after a period: warnings, then bounds (:data:`OK` if passed)."""
     stride = iw[I_WARN_STRIDE]
     counters = carray(int32_pointer(iw[I_WARN]), (iw[I_N_WARN] - 1) * stride + 1)
@@ -125,6 +149,61 @@ def _check_period(iw, w):
     return OK
 
 
+@kernel_jit(types.void(types.int64, types.int64[::1], types.float64[::1], types.float64[::1]))
+def observe(k, iw, w, obs):
+    """Tick ``k``'s start: ``mj_step1`` (and, if the law reads it, the acceleration under the previous
+    forces), the true observation into ``obs``."""
+    m, d = iw[I_MODEL], iw[I_DATA]
+    sd = carray(float64_pointer(iw[I_SD]), iw[I_N_SD])
+    call_c_md(iw[I_STEP1], m, d)
+    if iw[I_READS_ACC] != 0:  # the acceleration at t_k under the previous forces, as an accelerometer gives it
+        call_c_mdii(iw[I_FORWARD_SKIP], m, d, iw[I_VEL_STAGE], 0)
+        obs[OBS_ACC] = sd[iw[I_ACC]]
+    obs[OBS_T] = k * w[W_DT]
+    for i in range(4):
+        v = sd[iw[I_CONT_V + i]]
+        obs[OBS_V + i] = v
+        obs[OBS_VR + i] = v - sd[iw[I_SHOE_V + i]]
+        obs[OBS_DEFLECTION + i] = sd[iw[I_DEFLECTION + i]]
+        obs[OBS_DEFLECTION_RATE + i] = sd[iw[I_DEFLECTION_RATE + i]]
+
+
+@kernel_jit(types.void(types.int64[::1], types.float64[::1]))
+def apply_forces(iw, force):
+    """The four forces into ``ctrl``, then the acceleration stage and its sensors under them (``mj_forwardSkip``
+    from the velocity stage): every sensor of the tick is current."""
+    ctrl = carray(float64_pointer(iw[I_CTRL_BUF]), iw[I_N_CTRL])
+    for i in range(4):
+        ctrl[iw[I_CTRL + i]] = force[i]
+    call_c_mdii(iw[I_FORWARD_SKIP], iw[I_MODEL], iw[I_DATA], iw[I_VEL_STAGE], 0)
+
+
+@kernel_jit(types.void(types.int64[::1]))
+def finish_period(iw):
+    """The rest of the period after :func:`apply_forces`, as ``Prototype.advance``: the first physics step's
+    integration (implicit: ``mj_checkAcc``, ``mj_implicit``; else ``mj_step2``), then ``mj_step`` for the
+    remaining substeps with sensors disabled when the flags' address is known (restored after)."""
+    m, d = iw[I_MODEL], iw[I_DATA]
+    if iw[I_IMPLICIT] != 0:
+        call_c_md(iw[I_CHECK_ACC], m, d)
+        call_c_md(iw[I_IMPLICIT_FN], m, d)
+    else:
+        call_c_md(iw[I_STEP2], m, d)
+    rest = iw[I_REST]
+    if rest:
+        quiet = iw[I_FLAGS] != 0  # the flags' address is known (else the substeps compute their sensors)
+        saved = 0
+        if quiet:
+            flags = carray(int32_pointer(iw[I_FLAGS]), 1)
+            saved = flags[0]
+            flags[0] = saved | iw[I_SENSOR_BIT]
+        for _ in range(rest):
+            call_c_md(iw[I_STEP], m, d)
+        if quiet:
+            flags = carray(int32_pointer(iw[I_FLAGS]), 1)
+            flags[0] = saved
+
+
 @kernel_jit(types.int64(types.int64, types.int64, types.int64[::1], types.float64[::1], types.int64[::1],
                         types.float64[::1], types.int64[::1]))
 def run_ticks(k0, k1, iw, w, chain_iw, chain_w, stop):
@@ -134,19 +213,11 @@ def run_ticks(k0, k1, iw, w, chain_iw, chain_w, stop):
     ``stop[0]`` failed (nothing of that tick done); :data:`REFUSED`: the actuator
     refused the law's commands at tick ``stop[0]`` (left in the chain's buffer).
     """
-    m, d = iw[I_MODEL], iw[I_DATA]
     n_sd = iw[I_N_SD]
     last = iw[I_LAST]
     sd = carray(float64_pointer(iw[I_SD]), n_sd)
-    ctrl = carray(float64_pointer(iw[I_CTRL_BUF]), iw[I_N_CTRL])
     hist = carray(float64_pointer(iw[I_HIST]), (last + 1, n_sd))
     out = carray(float64_pointer(iw[I_OUT]), (last + 1, 8))
-    quiet = iw[I_FLAGS] != 0  # the flags' address is known (else the substeps compute their sensors)
-    flags = carray(int32_pointer(iw[I_FLAGS] if quiet else iw[I_WARN]), 1)  # (a valid int32, never written then)
-    saved = 0
-    reads_acc = iw[I_READS_ACC] != 0
-    vel_stage = iw[I_VEL_STAGE]
-    rest = iw[I_REST]
     # The chain's buffers as views without a reference count (no atomic operation per tick).
     chain_iw = carray(int64_pointer(chain_iw.ctypes.data), chain_iw.size)
     chain_w = carray(float64_pointer(chain_w.ctypes.data), chain_w.size)
@@ -156,43 +227,76 @@ def run_ticks(k0, k1, iw, w, chain_iw, chain_w, stop):
     obs[OBS_ACC] = math.nan
     for k in range(k0, max(k1, k0 + 1)):
         if k > 0:
-            status = _check_period(iw, w)
+            status = check_period(iw, w)
             if status != OK:
                 stop[0] = k
                 return status
         if k == k1:  # checks only
             break
-        call_c_md(iw[I_STEP1], m, d)
-        if reads_acc:  # the acceleration at t_k under the previous forces, as an accelerometer gives it
-            call_c_mdii(iw[I_FORWARD_SKIP], m, d, vel_stage, 0)
-            obs[OBS_ACC] = sd[iw[I_ACC]]
-        obs[OBS_T] = k * w[W_DT]
-        for i in range(4):
-            v = sd[iw[I_CONT_V + i]]
-            obs[OBS_V + i] = v
-            obs[OBS_VR + i] = v - sd[iw[I_SHOE_V + i]]
-            obs[OBS_DEFLECTION + i] = sd[iw[I_DEFLECTION + i]]
-            obs[OBS_DEFLECTION_RATE + i] = sd[iw[I_DEFLECTION_RATE + i]]
+        observe(k, iw, w, obs)
         if chain.step(chain_iw, chain_w) != chain.OK:
             stop[0] = k
             return REFUSED
         for i in range(4):
-            ctrl[iw[I_CTRL + i]] = force[i]
             out[k, i] = command[i]
             out[k, 4 + i] = force[i]
-        if k == last:  # the run does not advance past its last tick: the acceleration stage only
-            call_c_mdii(iw[I_FORWARD_SKIP], m, d, vel_stage, 0)
-            hist[k, :] = sd
-            break
-        call_c_md(iw[I_STEP2], m, d)
+        apply_forces(iw, force)
         hist[k, :] = sd  # every sensor at t_k, the acceleration stage under the forces just set
-        if rest:
-            if quiet:
-                saved = flags[0]
-                flags[0] = saved | iw[I_SENSOR_BIT]
-            for _ in range(rest):
-                call_c_md(iw[I_STEP], m, d)
-            if quiet:
-                flags[0] = saved
+        if k == last:  # the run does not advance past its last tick
+            break
+        finish_period(iw)
     stop[0] = k1
+    return OK
+
+
+@kernel_jit(types.void(types.int64, types.int64[::1], types.float64[::1], types.int64[::1]))
+def observe_tick(k, iw, w, x):
+    """Tick ``k``'s observation (:func:`observe`) and what the law would see of it
+    (:func:`hoist_kernels.chain.sense`), for a caller choosing the commands (:mod:`hoist_kernels.tick`)."""
+    chain_iw = carray(int64_pointer(x[tick.X_CHAIN_IW]), x[tick.X_N_CHAIN_IW])
+    chain_w = carray(float64_pointer(x[tick.X_CHAIN_W]), x[tick.X_N_CHAIN_W])
+    observe(k, iw, w, chain_w[chain.W_TRUE:chain.W_TRUE + chain.OBS_SIZE])
+    chain.sense(chain_iw, chain_w)
+
+
+@kernel_jit(types.int64(types.int64, types.int64, types.int64[::1], types.float64[::1], types.int64[::1]))
+def command_tick(k, prepare, iw, w, x):
+    """Tick ``k`` with the commands at the chain's ``W_COMMAND`` (its observation made by the previous call),
+    then the period into tick ``k + 1`` and that tick's observation; the status (:mod:`hoist_kernels.tick`).
+
+    :data:`REFUSED`: the actuator refused the commands (nothing done, no state changed).  Else the forces
+    are applied and the record goes to the monitor (:data:`tick.STOPPED` if it stops: not advanced);
+    :data:`tick.LAST` on the run's last tick (not advanced); :data:`WARNING`, :data:`OUT_OF_BOUNDS`: the
+    period into tick ``k + 1`` failed its checks; ``prepare`` (the plant sets each tick up in Python):
+    :data:`tick.PREPARE` after the checks, the observation left to :func:`observe_tick`; else :data:`OK`.
+    """
+    chain_iw = carray(int64_pointer(x[tick.X_CHAIN_IW]), x[tick.X_N_CHAIN_IW])
+    chain_w = carray(float64_pointer(x[tick.X_CHAIN_W]), x[tick.X_N_CHAIN_W])
+    if chain.actuate(chain_iw, chain_w) != chain.OK:
+        return REFUSED
+    obs = chain_w[chain.W_TRUE:chain.W_TRUE + chain.OBS_SIZE]
+    command = chain_w[chain.W_COMMAND:chain.W_COMMAND + 4]
+    force = chain_w[chain.W_FORCE:chain.W_FORCE + 4]
+    apply_forces(iw, force)
+    sd = carray(float64_pointer(iw[I_SD]), iw[I_N_SD])
+    rec = carray(float64_pointer(x[tick.X_RECORD]), tick.REC_SIZE)
+    rec[tick.REC_K] = k
+    rec[tick.REC_ACC] = sd[iw[I_ACC]]
+    for i in range(4):
+        rec[tick.REC_ROLLER + i] = sd[iw[I_ROLLER + i]]
+        rec[tick.REC_COMMAND + i] = command[i]
+        rec[tick.REC_FORCE + i] = force[i]
+        rec[tick.REC_RATE + i] = obs[OBS_DEFLECTION_RATE + i]
+    if tick.monitor(x) != 0:
+        return tick.STOPPED
+    if k == iw[I_LAST]:
+        return tick.LAST
+    finish_period(iw)
+    status = check_period(iw, w)
+    if status != OK:
+        return status
+    if prepare != 0:
+        return tick.PREPARE
+    observe(k + 1, iw, w, obs)
+    chain.sense(chain_iw, chain_w)
     return OK

@@ -16,6 +16,7 @@ from hoist_mj.model.statespace import (
     equilibrium,
     state_space,
 )
+from hoist_mj.sim.compiled import CommandTicks
 from hoist_mj.sim.events import Events, detect_events
 from hoist_mj.sim.plant import SIGNAL_UNITS, PlantReadings, advance_failure, open_loop
 from hoist_mj.sim.signals import SimResult
@@ -158,6 +159,10 @@ class _CompiledAnalytic:
                                       "consts": np.array([plant.dt, h.preload, h.k_r, h.c_r])}
         return plant._compiled_inputs
 
+    def command_ticks(self, chain, monitor, out_size: int) -> _AnalyticTicks:
+        """The run one tick per call, the commands from outside (:class:`hoist_mj.sim.compiled.CommandTicks`)."""
+        return _AnalyticTicks(self, chain, monitor, out_size)
+
     def run(self, chain, *, label: str, progress=None, refused=None) -> dict[str, np.ndarray]:
         """The recorded signals of one run with the compiled control ``chain`` (``hoist_kernels.chain.Chain``),
         the commands under ``"command"``; ``refused(command, tick)`` raises for commands the actuator refused."""
@@ -202,6 +207,49 @@ class _CompiledAnalytic:
         out["drive_force"] = np.zeros(n)
         out["guide_x"] = p["W"][:, :4].copy()  # the excitation already sampled at every tick
         return out
+
+
+class _AnalyticTicks(CommandTicks):
+    """An :class:`AnalyticPlant` stepped one tick per call by :func:`hoist_mj.kernels.analytic_loop.command_tick`.
+
+    :meth:`step` returns ``0`` (advanced, the next observation in ``seen``), ``1`` (the actuator refused the
+    commands: nothing changed), :data:`hoist_kernels.tick.STOPPED` or :data:`hoist_kernels.tick.LAST` (not
+    advanced), and raises the plant's own ``FloatingPointError`` when the state becomes non-finite (as
+    ``AnalyticPlant.advance``).
+    """
+
+    def __init__(self, form: _CompiledAnalytic, chain, monitor, out_size: int):
+        super().__init__(chain, monitor, out_size)
+        from hoist_mj.kernels import analytic_loop as al
+
+        self.plant = plant = form.plant
+        self._al = al
+        n = plant.config.scenario.n_ticks + 1
+        p = form._inputs(n)
+        self.z = np.zeros(p["MT"].shape[0])
+        self._n_x = len(plant.x)
+        self._scratch = (np.zeros(self._n_x), np.zeros(5))
+        self.t = al.table(p["A"], p["B"], p["MT"], p["S"], p["G"], p["W"], p["E"], p["r_acc"], p["side"],
+                          p["consts"], self.z, *self._scratch, last=n - 1)
+        self._inputs = p  # kept alive: the table holds their addresses
+
+    def reset(self) -> None:
+        """The plant at rest, the stages at their reset state, tick 0 observed."""
+        plant = self.plant
+        plant.reset()
+        self._reset_states()
+        n_x = self._n_x
+        self.z[:n_x], self.z[n_x:n_x + 4] = plant.x, plant.u
+        self._al.observe_tick(0, self.t, self.x)
+
+    def step(self, k: int) -> int:
+        al = self._al
+        status = al.command_tick(k, self.t, self.x)
+        if status != al.DIVERGED:
+            return status
+        plant = self.plant
+        plant.k, plant.x = k + 1, self.z[:self._n_x].copy()
+        raise FloatingPointError(f"analytic model diverged at t = {plant.time:.4f} s (non-finite state)")
 
 
 def simulate(config: Config, damper_forces=None) -> SimResult:

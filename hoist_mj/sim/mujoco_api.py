@@ -1,7 +1,7 @@
 """MuJoCo's C functions by address, for compiled loops that step a model without the Python bindings per call.
 
 A compiled loop (``hoist_mj.kernels.prototype_loop``) calls ``mj_step1``,
-``mj_step2``, ``mj_step`` and ``mj_forwardSkip`` through the addresses found
+``mj_step2``, ``mj_step``, ``mj_forwardSkip``, ``mj_checkAcc`` and ``mj_implicit`` through the addresses found
 here, in the library the bindings loaded, and writes ``opt.disableflags``
 through its address.  No numba here: the plant asks whether the compiled loop
 is possible before anything imports numba.
@@ -15,7 +15,7 @@ from functools import cache
 from pathlib import Path
 
 #: The MuJoCo functions the compiled loop calls.
-FUNCTIONS = ("mj_step1", "mj_step2", "mj_step", "mj_forwardSkip")
+FUNCTIONS = ("mj_step1", "mj_step2", "mj_step", "mj_forwardSkip", "mj_checkAcc", "mj_implicit")
 
 
 def _library_path() -> Path | None:

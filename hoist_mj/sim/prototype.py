@@ -21,6 +21,7 @@ from hoist_mj.errors import PrototypeDiverged
 from hoist_mj.model.guide import SHOE_SIDES, SIDE_SIGN, guide_profiles, shoe_excitation, shoe_heights
 from hoist_mj.model.motion import HoistCycle
 from hoist_mj.model.params import Config
+from hoist_mj.sim.compiled import CommandTicks
 from hoist_mj.sim.contact import SHOES
 from hoist_mj.sim.events import Events, detect_events
 from hoist_mj.sim.guide_faces import GuideWindow, face_layout
@@ -310,25 +311,37 @@ class _CompiledPrototype:
         self.plant = plant
         self.functions = functions
 
+    def _layout(self, reads_acc: bool, hist, out, last: int | None = None):
+        from hoist_mj.kernels import prototype_loop as pl
+        from hoist_mj.sim.mujoco_api import disableflags_address
+
+        plant = self.plant
+        m, d, ix = plant.model, plant.data, plant.idx
+        return pl.layout(m, d, self.functions, disableflags_address(m), int(mujoco.mjtDisableBit.mjDSBL_SENSOR),
+                         int(mujoco.mjtStage.mjSTAGE_VEL), reads_acc, plant.substeps - 1, ix.acc,
+                         ix.cont_vel_at_shoe, ix.shoe_v, ix.shoe_pos, ix.shoe_vel, ix.dampers,
+                         [int(x) for x in _FATAL_WARNINGS], plant._adr_x, plant._adr_theta, plant._limit_x,
+                         plant._limit_theta, plant.dt, hist, out, implicit=plant._implicit,
+                         roller=ix.roller_force, last=last)
+
+    def command_ticks(self, chain, monitor, out_size: int) -> _PrototypeTicks:
+        """The run one tick per call, the commands from outside (:class:`hoist_mj.sim.compiled.CommandTicks`)."""
+        return _PrototypeTicks(self, chain, monitor, out_size)
+
     def run(self, chain, *, label: str, progress=None, refused=None) -> dict[str, np.ndarray]:
         """The recorded signals of one run with the compiled control ``chain`` (``hoist_kernels.chain.Chain``),
         the commands under ``"command"``; ``refused(command, tick)`` raises for commands the actuator refused."""
         from hoist_kernels.chain import W_COMMAND
         from hoist_mj.kernels import prototype_loop as pl
-        from hoist_mj.sim.mujoco_api import disableflags_address
 
         plant = self.plant
         plant.reset()
-        m, d, ix = plant.model, plant.data, plant.idx
+        m, ix = plant.model, plant.idx
         n = plant.config.scenario.n_ticks + 1
         last, dt = n - 1, plant.dt
         hist = np.empty((n, m.nsensordata))
         out = np.zeros((n, 8))
-        iw, w = pl.layout(m, d, self.functions, disableflags_address(m), int(mujoco.mjtDisableBit.mjDSBL_SENSOR),
-                          int(mujoco.mjtStage.mjSTAGE_VEL), chain.reads_acc, plant.substeps - 1, ix.acc,
-                          ix.cont_vel_at_shoe, ix.shoe_v, ix.shoe_pos, ix.shoe_vel, ix.dampers,
-                          [int(x) for x in _FATAL_WARNINGS], plant._adr_x, plant._adr_theta, plant._limit_x,
-                          plant._limit_theta, dt, hist, out)
+        iw, w = self._layout(chain.reads_acc, hist, out)
         chain_iw, chain_w = chain.pack()
         stop = np.zeros(1, dtype=np.int64)
 
@@ -379,6 +392,54 @@ class _CompiledPrototype:
             "drive_force": hist[:, ix.drive_force].copy(),
             "command": out[:, :4].copy(), "damper_force": out[:, 4:].copy(),
         }
+
+
+class _PrototypeTicks(CommandTicks):
+    """A :class:`Prototype` stepped one tick per call by :func:`hoist_mj.kernels.prototype_loop.command_tick`.
+
+    :meth:`step` returns ``0`` (advanced, the next observation in ``seen``), ``1`` (the actuator refused the
+    commands: nothing changed), :data:`hoist_kernels.tick.STOPPED` or :data:`hoist_kernels.tick.LAST`
+    (not advanced), and raises the plant's own :class:`PrototypeDiverged` when the period fails its checks
+    (as ``Prototype.advance``).  Between calls the plant sets up ticks that need Python (a guide window, a
+    hoisting cycle), as the full-run driver does.
+    """
+
+    def __init__(self, form: _CompiledPrototype, chain, monitor, out_size: int):
+        super().__init__(chain, monitor, out_size)
+        from hoist_mj.kernels import prototype_loop as pl
+
+        self.plant = plant = form.plant
+        self._pl = pl
+        self.iw, self.w = form._layout(True, None, None, last=plant.config.scenario.n_ticks)
+        self._prepare = int(plant.guide_window is not None or plant._cycle is not None)
+
+    def reset(self) -> None:
+        """The plant at rest, the stages at their reset state, tick 0 observed."""
+        plant = self.plant
+        plant.reset()
+        self._reset_states()
+        self._pl.observe_tick(0, self.iw, self.w, self.x)
+        plant._fresh = _FRESH_ALL  # forward dynamics current (the zero forces of the reset included)
+
+    def step(self, k: int) -> int:
+        pl = self._pl
+        status = pl.command_tick(k, self._prepare, self.iw, self.w, self.x)
+        if status == pl.OK:
+            self.plant.k = k + 1
+            return status
+        if status == pl.REFUSED or status == pl.tick.STOPPED or status == pl.tick.LAST:
+            return status
+        plant = self.plant
+        plant.k = k + 1
+        if status == pl.tick.PREPARE:
+            plant.prepare_tick()
+            pl.observe_tick(k + 1, self.iw, self.w, self.x)
+            return pl.OK
+        # The period into tick k + 1 failed its checks: the plant's own message.
+        if status == self._pl.WARNING:
+            plant._raise_warning()
+        plant._raise_bounds()
+        raise AssertionError(f"prototype command tick: status {status}")
 
 
 # --------------------------------------------------------------- simulate
