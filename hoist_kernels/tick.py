@@ -3,8 +3,8 @@
 The compiled loop (:func:`hoist_kernels.chain.step`) asks a law for the
 commands.  A caller that chooses them itself, one tick per call (the
 Gymnasium environment, :mod:`hoist_mj.envs`), needs the same tick cut at the
-law: each plant's loop module offers ``command_tick`` (the commands at
-``chain.W_COMMAND`` through :func:`hoist_kernels.chain.actuate`, the forces
+law: each plant's loop module offers ``command_tick`` (the commands given, copied
+to ``chain.W_COMMAND``, through :func:`hoist_kernels.chain.actuate`, the forces
 applied, the acceleration under them, the period advanced and checked, the
 next tick's observation through :func:`hoist_kernels.chain.sense`) and
 ``observe_tick`` (a tick's observation alone: the first, or the one after the

@@ -359,37 +359,38 @@ class SemiActiveEnv(gymnasium.Env):
 
     def _step_compiled(self, ep: _Episode, action):
         """:meth:`step` as one compiled call (``CommandTicks.step``): the same checks, numbers and ends."""
-        from hoist_kernels.tick import LAST, STOPPED
-
         ticks, k = ep.ticks, self._k
-        if type(action) is np.ndarray and action.dtype is _FLOAT64 and action.shape == (4,):
-            ticks.command[:] = action  # the kernel's check refuses NaN and values out of range
-        else:  # converted and checked as the Python path does (shape, type, range: its one message)
-            ticks.command[:] = ep.parts.actuation.check(action, ACTOR, k, k * ep.dt)
-        terminated = truncated = False
-        info = {"t": k * ep.dt}
+        if not (type(action) is np.ndarray and action.dtype is _FLOAT64 and action.shape == (4,)
+                and action.flags.c_contiguous and action.flags.writeable):  # the kernel's own types
+            # Converted and checked as the Python path does (type, shape, range: its one message); a copy,
+            # so a read-only or non-contiguous array is accepted as there.  (On the fast path the kernel's
+            # check refuses NaN and values out of range, and the actuation's check gives the message.)
+            action = np.array(ep.parts.actuation.check(action, ACTOR, k, k * ep.dt), dtype=np.float64)
         try:
-            status = ticks.step(k)
+            status = ticks.step(k, action)
         except (FloatingPointError, RuntimeError) as exc:
-            status = None
-            terminated = True
-            info.update(event="diverged", message=str(exc))
+            status, message = None, str(exc)
+        if status == 0:
+            self._k = k + 1
+            reward, _, _, acc = ticks.out.tolist()
+            obs = self._obs = ticks.seen.copy()
+            return obs, reward, False, False, {"t": k * ep.dt, "acc": acc, "damper_force": ticks.force.copy(),
+                                               "scenario": ep.name}
         if status == 1:  # refused: nothing changed; the actuation's own message
             ep.parts.actuation.check(action, ACTOR, k, k * ep.dt)
             raise AssertionError(f"the compiled check refused currents at tick {k} that the actuation accepts")
-        rec = ticks.record
-        reward, shoe, score = ticks.out.tolist()
-        info.update(acc=float(rec[1]), damper_force=ticks.force.copy(), scenario=ep.name)
-        if status == 0:
-            self._k = k + 1
-            obs = self._obs = ticks.seen.copy()
-            return obs, reward, False, False, info
-        if status == STOPPED:
+        reward, shoe, score, acc = ticks.out.tolist()
+        info = {"t": k * ep.dt, "acc": acc, "damper_force": ticks.force.copy(), "scenario": ep.name}
+        terminated = truncated = False
+        if status is None:
+            terminated = True
+            info.update(event="diverged", message=message)
+        elif status == ticks.STOPPED:
             terminated = True
             info.update(event="contact lost", shoe=int(shoe))
-        elif status == LAST:
+        elif status == ticks.LAST:
             truncated = True
-        elif not terminated:
+        else:
             raise AssertionError(f"compiled env step: status {status} at tick {k}")
         if terminated:
             reward -= self.failure_penalty

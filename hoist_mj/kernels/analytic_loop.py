@@ -244,10 +244,10 @@ def observe_tick(k, t, x):
                 carray(float64_pointer(x[tick.X_CHAIN_W]), x[tick.X_N_CHAIN_W]))
 
 
-@kernel_jit(types.int64(types.int64, types.int64[::1], types.int64[::1]))
-def command_tick(k, t, x):
-    """Tick ``k`` with the commands at the chain's ``W_COMMAND`` (its observation made by the previous call),
-    then the state update and tick ``k + 1``'s observation; the status (:mod:`hoist_kernels.tick`).
+@kernel_jit(types.int64(types.int64, types.int64[::1], types.int64[::1], types.float64[::1]))
+def command_tick(k, t, x, commands):
+    """Tick ``k`` with the four ``commands`` (copied to the chain's ``W_COMMAND``; its observation made by the
+    previous call), then the state update and tick ``k + 1``'s observation; the status (:mod:`hoist_kernels.tick`).
 
     :data:`REFUSED`: the actuator refused the commands (nothing done, no state changed); :data:`tick.STOPPED`:
     the monitor stopped here (not advanced); :data:`tick.LAST`: the run's last tick (not advanced);
@@ -255,6 +255,9 @@ def command_tick(k, t, x):
     """
     chain_iw = carray(int64_pointer(x[tick.X_CHAIN_IW]), x[tick.X_N_CHAIN_IW])
     chain_w = carray(float64_pointer(x[tick.X_CHAIN_W]), x[tick.X_N_CHAIN_W])
+    command = chain_w[chain.W_COMMAND:chain.W_COMMAND + 4]
+    for i in range(4):
+        command[i] = commands[i]
     if chain.actuate(chain_iw, chain_w) != chain.OK:
         return REFUSED
     n_q, n_z, rows = t[T_N_Q], t[T_N_Z], t[T_ROWS]
@@ -262,7 +265,6 @@ def command_tick(k, t, x):
     z = carray(float64_pointer(t[T_Z]), n_z)
     u = z[n_x:]
     obs = chain_w[chain.W_TRUE:chain.W_TRUE + chain.OBS_SIZE]
-    command = chain_w[chain.W_COMMAND:chain.W_COMMAND + 4]
     force = chain_w[chain.W_FORCE:chain.W_FORCE + 4]
     for j in range(4):
         u[j] = force[j]

@@ -11,7 +11,8 @@ tests hold the two to each other).
 Parameters (:func:`params`): ``[first, n_window, squared (0/1), score (0/1), rms factor, peak factor,
 squared factor, energy penalty, T (s), chatter factor, lost force (N), off limit (ticks)]``.
 State: ``[sum of a^2, peak |a|, score, has previous (0/1), previous commands (4), ticks off (4), any off]``.
-Out: ``[reward, shoe (1-4, 0 none: the last shoe whose loss outlasted the limit), score]``.
+Out: ``[reward, shoe (1-4, 0 none: the last shoe whose loss outlasted the limit), score, acceleration (m/s^2)]``
+(all a step returns, read at once).
 """
 
 from __future__ import annotations
@@ -27,8 +28,8 @@ P_FIRST, P_N_WINDOW, P_SQUARED, P_SCORE, P_RMS, P_PEAK, P_SQ, P_ENERGY, P_DT, P_
 P_SIZE = 12
 S_SUM_SQ, S_PEAK, S_SCORE, S_HAS_PREV, S_PREV, S_OFF, S_ANY_OFF = 0, 1, 2, 3, 4, 8, 12
 STATE_SIZE = 13
-O_REWARD, O_SHOE, O_SCORE = range(3)
-OUT_SIZE = 3
+O_REWARD, O_SHOE, O_SCORE, O_ACC = range(4)
+OUT_SIZE = 4
 
 
 def params(first: int, n_window: int, kind: str, rms: float, peak: float, squared: float, energy: float, dt: float,
@@ -70,6 +71,7 @@ def monitor(record, params, state, out):
     out[O_REWARD] = r
     out[O_SCORE] = state[S_SCORE]
     out[O_SHOE] = 0.0
+    out[O_ACC] = acc
     lost = params[P_LOST]
     low = min(min(record[REC_ROLLER], record[REC_ROLLER + 1]), min(record[REC_ROLLER + 2], record[REC_ROLLER + 3]))
     if not (low <= lost or state[S_ANY_OFF] != 0.0):  # the common case: every roller on its guide

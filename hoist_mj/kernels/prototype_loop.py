@@ -259,10 +259,12 @@ def observe_tick(k, iw, w, x):
     chain.sense(chain_iw, chain_w)
 
 
-@kernel_jit(types.int64(types.int64, types.int64, types.int64[::1], types.float64[::1], types.int64[::1]))
-def command_tick(k, prepare, iw, w, x):
-    """Tick ``k`` with the commands at the chain's ``W_COMMAND`` (its observation made by the previous call),
-    then the period into tick ``k + 1`` and that tick's observation; the status (:mod:`hoist_kernels.tick`).
+@kernel_jit(types.int64(types.int64, types.int64, types.int64[::1], types.float64[::1], types.int64[::1],
+                        types.float64[::1]))
+def command_tick(k, prepare, iw, w, x, commands):
+    """Tick ``k`` with the four ``commands`` (copied to the chain's ``W_COMMAND``; its observation made by the
+    previous call), then the period into tick ``k + 1`` and that tick's observation; the status
+    (:mod:`hoist_kernels.tick`).
 
     :data:`REFUSED`: the actuator refused the commands (nothing done, no state changed).  Else the forces
     are applied and the record goes to the monitor (:data:`tick.STOPPED` if it stops: not advanced);
@@ -272,10 +274,12 @@ def command_tick(k, prepare, iw, w, x):
     """
     chain_iw = carray(int64_pointer(x[tick.X_CHAIN_IW]), x[tick.X_N_CHAIN_IW])
     chain_w = carray(float64_pointer(x[tick.X_CHAIN_W]), x[tick.X_N_CHAIN_W])
+    command = chain_w[chain.W_COMMAND:chain.W_COMMAND + 4]
+    for i in range(4):
+        command[i] = commands[i]
     if chain.actuate(chain_iw, chain_w) != chain.OK:
         return REFUSED
     obs = chain_w[chain.W_TRUE:chain.W_TRUE + chain.OBS_SIZE]
-    command = chain_w[chain.W_COMMAND:chain.W_COMMAND + 4]
     force = chain_w[chain.W_FORCE:chain.W_FORCE + 4]
     apply_forces(iw, force)
     sd = carray(float64_pointer(iw[I_SD]), iw[I_N_SD])

@@ -212,10 +212,10 @@ class _CompiledAnalytic:
 class _AnalyticTicks(CommandTicks):
     """An :class:`AnalyticPlant` stepped one tick per call by :func:`hoist_mj.kernels.analytic_loop.command_tick`.
 
-    :meth:`step` returns ``0`` (advanced, the next observation in ``seen``), ``1`` (the actuator refused the
-    commands: nothing changed), :data:`hoist_kernels.tick.STOPPED` or :data:`hoist_kernels.tick.LAST` (not
-    advanced), and raises the plant's own ``FloatingPointError`` when the state becomes non-finite (as
-    ``AnalyticPlant.advance``).
+    :meth:`step` (the tick, its four commands: float64, contiguous) returns ``0`` (advanced, the next
+    observation in ``seen``), ``1`` (the actuator refused the commands: nothing changed),
+    :data:`hoist_kernels.tick.STOPPED` or :data:`hoist_kernels.tick.LAST` (not advanced), and raises the
+    plant's own ``FloatingPointError`` when the state becomes non-finite (as ``AnalyticPlant.advance``).
     """
 
     def __init__(self, form: _CompiledAnalytic, chain, monitor, out_size: int):
@@ -224,6 +224,7 @@ class _AnalyticTicks(CommandTicks):
 
         self.plant = plant = form.plant
         self._al = al
+        self._command_tick = al.command_tick
         n = plant.config.scenario.n_ticks + 1
         p = form._inputs(n)
         self.z = np.zeros(p["MT"].shape[0])
@@ -242,10 +243,9 @@ class _AnalyticTicks(CommandTicks):
         self.z[:n_x], self.z[n_x:n_x + 4] = plant.x, plant.u
         self._al.observe_tick(0, self.t, self.x)
 
-    def step(self, k: int) -> int:
-        al = self._al
-        status = al.command_tick(k, self.t, self.x)
-        if status != al.DIVERGED:
+    def step(self, k: int, commands: np.ndarray) -> int:
+        status = self._command_tick(k, self.t, self.x, commands)
+        if status != 2:  # al.DIVERGED
             return status
         plant = self.plant
         plant.k, plant.x = k + 1, self.z[:self._n_x].copy()

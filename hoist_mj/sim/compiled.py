@@ -111,22 +111,23 @@ def run_compiled(form, chain, config: Config, controller, actuation, *, label: s
 
 
 class CommandTicks:
-    """A compiled run stepped one tick per :meth:`step`, the commands written into :attr:`command` before each.
+    """A compiled run stepped one tick per :meth:`step` (``step(k, commands)``), the commands given each tick.
 
     The shared part of each plant's form (``plant.compiled().command_ticks(chain, monitor, out_size)``):
     the chain packed once (a law-less :class:`hoist_kernels.chain.Chain`: its sensor chain, actuator and
     damper lag), the monitor's parameters and state, the record it reads and its ``out`` buffer, and the
     table of their addresses (:func:`hoist_kernels.tick.pack`).  Views, valid for the object's life:
-    :attr:`command` (write the four commands here), :attr:`seen` (the observation the commands answer:
-    through the sensor chain if any), :attr:`force` (N), :attr:`record` (:data:`hoist_kernels.tick.REC_SIZE`
-    values of the tick last stepped) and :attr:`out` (the monitor's).  A plant's subclass gives
-    :meth:`reset` (the plant at rest and tick 0 observed) and :meth:`step`.
+    :attr:`command` (the four commands of the tick last stepped), :attr:`seen` (the observation the next
+    commands answer: through the sensor chain if any), :attr:`force` (N), :attr:`record`
+    (:data:`hoist_kernels.tick.REC_SIZE` values of the tick last stepped) and :attr:`out` (the monitor's).
+    A plant's subclass gives :meth:`reset` (the plant at rest and tick 0 observed) and :meth:`step`.
     """
 
     def __init__(self, chain, monitor, out_size: int):
         from hoist_kernels import chain as ch
         from hoist_kernels import tick
 
+        self.STOPPED, self.LAST = tick.STOPPED, tick.LAST
         self.chain_iw, self.chain_w = chain.pack()
         iw = self.chain_iw
         # What a reset restores: the stages' states (the parameters, a noise table among them, stay).

@@ -397,9 +397,10 @@ class _CompiledPrototype:
 class _PrototypeTicks(CommandTicks):
     """A :class:`Prototype` stepped one tick per call by :func:`hoist_mj.kernels.prototype_loop.command_tick`.
 
-    :meth:`step` returns ``0`` (advanced, the next observation in ``seen``), ``1`` (the actuator refused the
-    commands: nothing changed), :data:`hoist_kernels.tick.STOPPED` or :data:`hoist_kernels.tick.LAST`
-    (not advanced), and raises the plant's own :class:`PrototypeDiverged` when the period fails its checks
+    :meth:`step` (the tick, its four commands: float64, contiguous) returns ``0`` (advanced, the next
+    observation in ``seen``), ``1`` (the actuator refused the commands: nothing changed),
+    :data:`hoist_kernels.tick.STOPPED` or :data:`hoist_kernels.tick.LAST` (not advanced), and raises the
+    plant's own :class:`PrototypeDiverged` when the period fails its checks
     (as ``Prototype.advance``).  Between calls the plant sets up ticks that need Python (a guide window, a
     hoisting cycle), as the full-run driver does.
     """
@@ -410,6 +411,7 @@ class _PrototypeTicks(CommandTicks):
 
         self.plant = plant = form.plant
         self._pl = pl
+        self._command_tick = pl.command_tick
         self.iw, self.w = form._layout(True, None, None, last=plant.config.scenario.n_ticks)
         self._prepare = int(plant.guide_window is not None or plant._cycle is not None)
 
@@ -421,12 +423,11 @@ class _PrototypeTicks(CommandTicks):
         self._pl.observe_tick(0, self.iw, self.w, self.x)
         plant._fresh = _FRESH_ALL  # forward dynamics current (the zero forces of the reset included)
 
-    def step(self, k: int) -> int:
-        pl = self._pl
-        status = pl.command_tick(k, self._prepare, self.iw, self.w, self.x)
-        if status == pl.OK:
-            self.plant.k = k + 1
+    def step(self, k: int, commands: np.ndarray) -> int:
+        status = self._command_tick(k, self._prepare, self.iw, self.w, self.x, commands)
+        if status == 0:
             return status
+        pl = self._pl
         if status == pl.REFUSED or status == pl.tick.STOPPED or status == pl.tick.LAST:
             return status
         plant = self.plant
