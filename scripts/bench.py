@@ -49,7 +49,9 @@ wall time; best of ``--repeat`` runs (the least disturbed by other load).
   ``CommandTicks.step``, over the same episode) and ``env_python_us_per_step`` (the rest:
   the Gymnasium API, the action's check, the info dict); ``env_python_engine_steps_per_s``
   (``engine="python"``: the parts stepped in Python, as before the compiled step),
-  ``env_python_engine_over_env`` and ``env_analytic_steps_per_s`` (the analytic plant);
+  ``env_python_engine_over_env``, ``env_analytic_steps_per_s`` (the analytic plant, whose tick costs
+  little, so its split ``env_analytic_compiled_call_us_per_step`` / ``env_analytic_python_us_per_step``
+  shows the Python side's cost per step best);
 * ``training``: Stable-Baselines3 training throughput on the environment (the
   ``rl`` extra; skipped without it): ``training_ppo_steps_per_s``,
   ``training_sac_steps_per_s`` (one gradient step per environment step), one torch thread;
@@ -325,18 +327,18 @@ def bench_env(cfg: Config, repeat: int) -> dict:
         mujoco.mj_resetDataKeyframe(m, d, plant.key_id)
         mujoco.mj_step(m, d, steps)
 
-    def calls() -> int:  # the compiled call of each step alone (the episode's ticks, as env.step makes them)
-        raw.reset(seed=0)
-        ticks = raw._ep.ticks
-        ticks.command[:] = action
+    def calls(env) -> int:  # the compiled call of each step alone (the episode's ticks, as env.step makes them)
+        env.reset(seed=0)
+        ticks = env._ep.ticks
         k = 0
-        while ticks.step(k) == 0:
+        while ticks.step(k, action) == 0:
             k += 1
         return k + 1
 
     runs = {"bare": bare, "env": lambda: _episode(raw, action), "made": lambda: _episode(made, action),
-            "realistic": lambda: _episode(real, action), "calls": calls, "python": lambda: _episode(slow, action),
-            "analytic": lambda: _episode(analytic, action),
+            "realistic": lambda: _episode(real, action), "calls": lambda: calls(raw),
+            "python": lambda: _episode(slow, action), "analytic": lambda: _episode(analytic, action),
+            "analytic_calls": lambda: calls(analytic),
             "pid": lambda: cosim.run(cfg, controllers.make("pid", cfg), plant),
             "fuzzy": lambda: cosim.run(cfg, controllers.make("fuzzy_skyhook", cfg), plant)}
     try:
@@ -364,7 +366,9 @@ def bench_env(cfg: Config, repeat: int) -> dict:
            "env_python_us_per_step": 1e6 * (best["env"] - best["calls"]) / n,
            "env_python_engine_steps_per_s": n / best["python"],
            "env_python_engine_over_env": best["python"] / best["env"],
-           "env_analytic_steps_per_s": n / best["analytic"]}
+           "env_analytic_steps_per_s": n / best["analytic"],
+           "env_analytic_compiled_call_us_per_step": 1e6 * best["analytic_calls"] / n,
+           "env_analytic_python_us_per_step": 1e6 * (best["analytic"] - best["analytic_calls"]) / n}
     if policy is not None:
         out["policy_cosim_over_bare_physics"] = best["policy"] / best["bare"]
     return out

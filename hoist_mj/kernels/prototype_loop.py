@@ -15,23 +15,24 @@ bit.  Each tick ``k``:
 3. the observation from ``sensordata`` (addresses found by name once), the
    control chain (:func:`hoist_kernels.chain.step`: sensors, law, check, lag,
    forces), the four forces into ``ctrl``, the commands and forces into ``out``;
-4. ``mj_forwardSkip`` from the velocity stage (the acceleration stage and its
-   sensors under the new forces), every sensor into row ``k`` of ``hist``; on
-   the last tick nothing more (the run does not advance past it), else the
-   rest of the first physics step as ``Prototype.advance`` makes it: with an
-   implicit integrator ``mj_checkAcc`` and ``mj_implicit`` (``mj_step2``
-   without its acceleration stage, already current), else ``mj_step2``;
+4. ``mj_step2`` (the acceleration stage and its sensors under the new forces,
+   then the integrator), every sensor into row ``k`` of ``hist``; on the last
+   tick the acceleration stage only (the run does not advance past it);
 5. ``mj_step`` for the remaining physics substeps of the period, with sensors
    disabled (nothing reads them inside a period; the dynamics never read
    sensors, so the state is the same to the last bit) when the address of the
    model's ``opt.disableflags`` is known (:func:`hoist_mj.sim.mujoco_api.disableflags_address`), and
    restored before the call returns.
 
-The tick is made of pieces (:func:`observe`, :func:`apply_forces`,
-:func:`finish_period`, :func:`check_period`) that :func:`command_tick` and
-:func:`observe_tick` share: the same tick with the commands given from
-outside, one tick per call (:mod:`hoist_kernels.tick`; the Gymnasium
-environment).
+The tick is made of pieces (:func:`observe`, :func:`set_forces`,
+:func:`accelerate`, :func:`finish_period`, :func:`check_period`) that
+:func:`command_tick` and :func:`observe_tick` share: the same tick with the
+commands given from outside, one tick per call (:mod:`hoist_kernels.tick`; the
+Gymnasium environment).  That tick needs the acceleration and the roller forces
+before it decides whether to advance (a contact loss ends an episode there),
+so it makes the acceleration stage first and then only the rest of
+``mj_step2`` (``mj_checkAcc``, ``mj_implicit``), as ``Prototype.advance`` does
+after ``acceleration()``: the same numbers, no stage computed twice.
 
 ``k0 == k1`` makes only the checks of tick ``k0``.  The Python driver
 (``Prototype.compiled``) calls it in chunks: between chunks it sets up ticks
@@ -169,22 +170,28 @@ def observe(k, iw, w, obs):
 
 
 @kernel_jit(types.void(types.int64[::1], types.float64[::1]))
-def apply_forces(iw, force):
-    """The four forces into ``ctrl``, then the acceleration stage and its sensors under them (``mj_forwardSkip``
-    from the velocity stage): every sensor of the tick is current."""
+def set_forces(iw, force):
+    """The four forces into ``ctrl``."""
     ctrl = carray(float64_pointer(iw[I_CTRL_BUF]), iw[I_N_CTRL])
     for i in range(4):
         ctrl[iw[I_CTRL + i]] = force[i]
-    call_c_mdii(iw[I_FORWARD_SKIP], iw[I_MODEL], iw[I_DATA], iw[I_VEL_STAGE], 0)
 
 
 @kernel_jit(types.void(types.int64[::1]))
-def finish_period(iw):
-    """The rest of the period after :func:`apply_forces`, as ``Prototype.advance``: the first physics step's
-    integration (implicit: ``mj_checkAcc``, ``mj_implicit``; else ``mj_step2``), then ``mj_step`` for the
-    remaining substeps with sensors disabled when the flags' address is known (restored after)."""
+def accelerate(iw):
+    """The acceleration stage and its sensors under the forces set (``mj_forwardSkip`` from the velocity
+    stage): every sensor of the tick is current."""
+    call_c_mdii(iw[I_FORWARD_SKIP], iw[I_MODEL], iw[I_DATA], iw[I_VEL_STAGE], 0)
+
+
+@kernel_jit(types.void(types.int64[::1], types.int64))
+def finish_period(iw, accelerated):
+    """The rest of the period after :func:`set_forces`, as ``Prototype.advance``: the first physics step's
+    acceleration stage and integration (``mj_step2``; after :func:`accelerate` with an implicit integrator
+    only its last part, ``mj_checkAcc`` and ``mj_implicit``), then ``mj_step`` for the remaining substeps
+    with sensors disabled when the flags' address is known (restored after)."""
     m, d = iw[I_MODEL], iw[I_DATA]
-    if iw[I_IMPLICIT] != 0:
+    if accelerated != 0 and iw[I_IMPLICIT] != 0:
         call_c_md(iw[I_CHECK_ACC], m, d)
         call_c_md(iw[I_IMPLICIT_FN], m, d)
     else:
@@ -240,11 +247,13 @@ def run_ticks(k0, k1, iw, w, chain_iw, chain_w, stop):
         for i in range(4):
             out[k, i] = command[i]
             out[k, 4 + i] = force[i]
-        apply_forces(iw, force)
-        hist[k, :] = sd  # every sensor at t_k, the acceleration stage under the forces just set
-        if k == last:  # the run does not advance past its last tick
+        set_forces(iw, force)
+        if k == last:  # the run does not advance past its last tick: the acceleration stage only
+            accelerate(iw)
+            hist[k, :] = sd
             break
-        finish_period(iw)
+        finish_period(iw, 0)  # mj_step2 (its acceleration stage computes the tick's last sensors)
+        hist[k, :] = sd  # every sensor at t_k, the acceleration stage under the forces just set
     stop[0] = k1
     return OK
 
@@ -281,7 +290,8 @@ def command_tick(k, prepare, iw, w, x, commands):
         return REFUSED
     obs = chain_w[chain.W_TRUE:chain.W_TRUE + chain.OBS_SIZE]
     force = chain_w[chain.W_FORCE:chain.W_FORCE + 4]
-    apply_forces(iw, force)
+    set_forces(iw, force)
+    accelerate(iw)  # the tick's acceleration and roller forces, before deciding whether to advance
     sd = carray(float64_pointer(iw[I_SD]), iw[I_N_SD])
     rec = carray(float64_pointer(x[tick.X_RECORD]), tick.REC_SIZE)
     rec[tick.REC_K] = k
@@ -295,7 +305,7 @@ def command_tick(k, prepare, iw, w, x, commands):
         return tick.STOPPED
     if k == iw[I_LAST]:
         return tick.LAST
-    finish_period(iw)
+    finish_period(iw, 1)
     status = check_period(iw, w)
     if status != OK:
         return status
