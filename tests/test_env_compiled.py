@@ -2,8 +2,9 @@
 
 Over whole episodes with a fixed action sequence, the two engines give the same observations, rewards,
 ends and infos: on the MuJoCo prototype to the last bit (the same MuJoCo calls in the same order, the same
-kernels as the compiled loop), on the analytic model within 1e-9 (the compiled loop's products are written
-out as loops, numpy's go through BLAS: they differ in round-off, measured ~1e-14).  Also: law-driven episodes
+kernels as the compiled loop), on the analytic model within 1e-9 (forces: of their largest magnitude; the
+compiled loop's products are written out as loops, numpy's go through BLAS: they differ in round-off,
+measured <= 3e-14 in observations, rewards and accelerations, 3e-10 N in forces of ~1 kN).  Also: law-driven episodes
 reproduce the compiled ``cosim.run``, resets restore every stage's state, and contact loss and a real
 divergence end the episode with ``terminated`` and the event in ``info`` on both engines.
 """
@@ -62,7 +63,10 @@ def assert_same(a: dict, b: dict, atol: float) -> None:
     check(a["obs"], b["obs"])
     check(a["reward"], b["reward"])
     check([i["acc"] for i in a["infos"]], [i["acc"] for i in b["infos"]])
-    check(np.array([i["damper_force"] for i in a["infos"]]), np.array([i["damper_force"] for i in b["infos"]]))
+    fa, fb = (np.array([i["damper_force"] for i in r["infos"]]) for r in (a, b))
+    # Forces (N, up to ~2 kN) within atol of their largest magnitude, as the loop's tests hold signals
+    # (measured on the analytic model: 3e-10 N).
+    np.testing.assert_allclose(fa, fb, rtol=0, atol=atol * max(1.0, float(np.max(np.abs(fb)))))
     np.testing.assert_array_equal([i["t"] for i in a["infos"]], [i["t"] for i in b["infos"]])
     last_a, last_b = a["infos"][-1], b["infos"][-1]
     assert set(last_a) == set(last_b)

@@ -25,7 +25,7 @@ bit.  Each tick ``k``:
    restored before the call returns.
 
 The tick is made of pieces (:func:`observe`, :func:`set_forces`,
-:func:`accelerate`, :func:`finish_period`, :func:`check_period`) that
+:func:`accelerate`, :func:`integrate`, :func:`rest_of_period`, :func:`check_period`) that
 :func:`command_tick` and :func:`observe_tick` share: the same tick with the
 commands given from outside, one tick per call (:mod:`hoist_kernels.tick`; the
 Gymnasium environment).  That tick needs the acceleration and the roller forces
@@ -185,17 +185,23 @@ def accelerate(iw):
 
 
 @kernel_jit(types.void(types.int64[::1], types.int64))
-def finish_period(iw, accelerated):
-    """The rest of the period after :func:`set_forces`, as ``Prototype.advance``: the first physics step's
-    acceleration stage and integration (``mj_step2``; after :func:`accelerate` with an implicit integrator
-    only its last part, ``mj_checkAcc`` and ``mj_implicit``), then ``mj_step`` for the remaining substeps
-    with sensors disabled when the flags' address is known (restored after)."""
+def integrate(iw, accelerated):
+    """The rest of the first physics step after :func:`set_forces`, as ``Prototype.advance``: its
+    acceleration stage (and sensors) and integration, ``mj_step2``; after :func:`accelerate` with an
+    implicit integrator only the last part of it, ``mj_checkAcc`` and ``mj_implicit``."""
     m, d = iw[I_MODEL], iw[I_DATA]
     if accelerated != 0 and iw[I_IMPLICIT] != 0:
         call_c_md(iw[I_CHECK_ACC], m, d)
         call_c_md(iw[I_IMPLICIT_FN], m, d)
     else:
         call_c_md(iw[I_STEP2], m, d)
+
+
+@kernel_jit(types.void(types.int64[::1]))
+def rest_of_period(iw):
+    """``mj_step`` for the substeps after the first, with sensors disabled when the flags' address is known
+    (restored after)."""
+    m, d = iw[I_MODEL], iw[I_DATA]
     rest = iw[I_REST]
     if rest:
         quiet = iw[I_FLAGS] != 0  # the flags' address is known (else the substeps compute their sensors)
@@ -252,8 +258,9 @@ def run_ticks(k0, k1, iw, w, chain_iw, chain_w, stop):
             accelerate(iw)
             hist[k, :] = sd
             break
-        finish_period(iw, 0)  # mj_step2 (its acceleration stage computes the tick's last sensors)
+        integrate(iw, 0)  # mj_step2 (its acceleration stage computes the tick's last sensors)
         hist[k, :] = sd  # every sensor at t_k, the acceleration stage under the forces just set
+        rest_of_period(iw)
     stop[0] = k1
     return OK
 
@@ -305,7 +312,8 @@ def command_tick(k, prepare, iw, w, x, commands):
         return tick.STOPPED
     if k == iw[I_LAST]:
         return tick.LAST
-    finish_period(iw, 1)
+    integrate(iw, 1)
+    rest_of_period(iw)
     status = check_period(iw, w)
     if status != OK:
         return status
