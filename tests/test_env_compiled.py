@@ -214,3 +214,19 @@ def episode_from_here(env, actions):
         k += 1
         if term or trunc:
             return (term, trunc), reward, info, k
+
+
+def test_without_the_flags_address_the_compiled_step_is_the_same(scen, monkeypatch):
+    """Where the model's disable flags cannot be found, the substeps compute their sensors: the same episode."""
+    from hoist_mj.sim import mujoco_api
+
+    kwargs = {"scenarios": scen, "hardware": "realistic"}
+    quiet = episode(SemiActiveEnv(**kwargs), "step", ACTIONS)
+    monkeypatch.setattr(mujoco_api, "disableflags_address", lambda model: 0)
+    env = SemiActiveEnv(**kwargs)
+    loud = episode(env, "step", ACTIONS)
+    assert env._ep.ticks.iw[0] != 0 and loud["engine"] == "compiled"
+    from hoist_mj.kernels import prototype_loop as pl
+
+    assert env._ep.ticks.iw[pl.I_FLAGS] == 0
+    assert_same(quiet, loud, 0.0)
