@@ -47,7 +47,8 @@ wall time; best of ``--repeat`` runs (the least disturbed by other load).
   ``policy_cosim_over_bare_physics`` (the shipped ideal policy on the compiled engine);
   where a step's time goes: ``env_compiled_call_us_per_step`` (the compiled call alone,
   ``CommandTicks.step``, over the same episode) and ``env_python_us_per_step`` (the rest:
-  the Gymnasium API, the action's check, the info dict); ``env_python_engine_steps_per_s``
+  the Gymnasium API, the action's check, the info dict; a difference of two best-of times,
+  so under load it can even come out negative); ``env_python_engine_steps_per_s``
   (``engine="python"``: the parts stepped in Python, as before the compiled step),
   ``env_python_engine_over_env``, ``env_analytic_steps_per_s`` (the analytic plant, whose tick costs
   little, so its split ``env_analytic_compiled_call_us_per_step`` / ``env_analytic_python_us_per_step``
