@@ -63,7 +63,7 @@ def measure(samples: int = SAMPLES, rounds: int = ROUNDS) -> dict:
             for k, es in specs.items():
                 with tempfile.TemporaryDirectory() as tmp:
                     t0 = time.perf_counter()
-                    res = build_dataset(spec, Path(tmp) / "d", es, progress=False, pool=pools[k])
+                    res = build_dataset(spec, Path(tmp) / "d", es, show_progress=False, pool=pools[k])
                     best[k] = min(best[k], time.perf_counter() - t0)
                     engines = res.manifest["sessions"][-1]["engines"]
                     cpu.append(res.manifest["sessions"][-1]["sample_cpu_s_mean"])

@@ -40,31 +40,31 @@ ROUNDS = 3
 TARGET_RATIO = 1.7
 
 
-def _cases(plant: str):
+def _cases(plant_kind: str):
     base = with_overrides(default_config(), {"scenario.duration": DURATION})
-    return sweep.make_cases(base, GRID, ["none"], plant=plant)
+    return sweep.make_cases(base, GRID, ["none"], plant_kind=plant_kind)
 
 
 def _once(ex, spec, cases) -> float:
     with tempfile.TemporaryDirectory() as tmp:
-        res = sweep.run_sweep(cases, Path(tmp), spec, progress=False, pool=ex)
+        res = sweep.run_sweep(cases, Path(tmp), spec, show_progress=False, pool=ex)
     bad = [r["error"] for r in res.records if r["status"] != "ok"]
     if bad:
         raise RuntimeError(f"benchmark case failed: {bad[0]}")
     return res.wall_time_s
 
 
-def measure(plant: str = "prototype", rounds: int = ROUNDS) -> dict:
+def measure(plant_kind: str = "prototype", rounds: int = ROUNDS) -> dict:
     """Throughput of each executor (cases/s, best of ``rounds``) and the ratios to serial.
 
     The executors are all started (and warmed up) first, then timed in
     interleaved rounds, so a change in the machine's load hits all of them
     alike; the best round of each is the estimate least disturbed by other load.
     """
-    cases = _cases(plant)
+    cases = _cases(plant_kind)
     specs = {"serial": (sweep.ExecutorSpec(workers=1), 1), "processes_2": (sweep.ExecutorSpec(workers=2), 2),
              "dask_local_2": (sweep.ExecutorSpec(dask_local=2), 2)}
-    out: dict = {"plant": plant, "case_duration_s": DURATION, "cases": len(cases), "rounds": rounds}
+    out: dict = {"plant": plant_kind, "case_duration_s": DURATION, "cases": len(cases), "rounds": rounds}
     times: dict[str, list[float]] = {}
     with contextlib.ExitStack() as stack:
         pools = {}
@@ -97,17 +97,17 @@ SENSITIVITY_PARAMETERS = ("k_s", "c_s", "m_r")
 SENSITIVITY_FACTORS = (0.75, 1.0, 1.25)
 
 
-def measure_serial(plant: str = "prototype", rounds: int = ROUNDS) -> dict:
+def measure_serial(plant_kind: str = "prototype", rounds: int = ROUNDS) -> dict:
     """Serial cases per second (best of ``rounds``) of the sweep grid and of a small sensitivity study."""
     from hoist_mj.studies import sensitivity
 
     base = with_overrides(default_config(), {"scenario.duration": DURATION})
-    studies = {"sweep": _cases(plant),
+    studies = {"sweep": _cases(plant_kind),
                "sensitivity": sensitivity.make_cases(base, list(SENSITIVITY_PARAMETERS), SENSITIVITY_FACTORS,
-                                                     plant)[0]}
+                                                     plant_kind)[0]}
     spec = sweep.ExecutorSpec(workers=1)
     sweep.run_case(studies["sweep"][0])  # imports, kernel cache
-    out: dict = {"plant": plant, "case_duration_s": DURATION}
+    out: dict = {"plant": plant_kind, "case_duration_s": DURATION}
     with sweep.executor(spec) as ex:
         best = {name: float("inf") for name in studies}
         for _ in range(rounds):

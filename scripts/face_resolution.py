@@ -35,9 +35,9 @@ CASES = {
 
 def peaks(cfg) -> tuple[float, float, int, list[str]]:
     out = {}
-    for plant in ("prototype", "analytic"):
-        res = cosim.run(cfg, "none", plant_kind=plant)
-        out[plant] = (impact_peak(res["t"], res["acc"], cfg), res.meta)
+    for plant_kind in ("prototype", "analytic"):
+        res = cosim.run(cfg, "none", plant_kind=plant_kind)
+        out[plant_kind] = (impact_peak(res["t"], res["acc"], cfg), res.meta)
     meta = out["prototype"][1]
     warn = list(meta["events"].get("face_unresolved", []))
     return out["prototype"][0], out["analytic"][0], len(meta["events"]["brief_losses"]), warn

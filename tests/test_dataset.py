@@ -43,7 +43,7 @@ def small(tmp_path_factory):
     """The small spec built once, serially: the reference every other build is compared with."""
     folder = tmp_path_factory.mktemp("small")
     spec = load_spec(write_spec(folder))
-    res = build_dataset(spec, folder / "out", ExecutorSpec(workers=1), progress=False)
+    res = build_dataset(spec, folder / "out", ExecutorSpec(workers=1), show_progress=False)
     return spec, folder / "out", res
 
 
@@ -214,8 +214,8 @@ def test_one_worker_and_four_give_the_same_bytes(small, tmp_path):
     spec, out, _ = small
     spec1 = spec.with_overrides()
     spec1 = dataclasses.replace(spec1, values={**spec1.values, "shard_size": 1})
-    build_dataset(spec1, tmp_path / "serial", ExecutorSpec(workers=1), progress=False)
-    build_dataset(spec1, tmp_path / "four", ExecutorSpec(workers=4), progress=False)
+    build_dataset(spec1, tmp_path / "serial", ExecutorSpec(workers=1), show_progress=False)
+    build_dataset(spec1, tmp_path / "four", ExecutorSpec(workers=4), show_progress=False)
     assert dataset_bytes(tmp_path / "serial") == dataset_bytes(tmp_path / "four")
     # Another shard size changes the files, not the samples.
     assert pd.read_parquet(tmp_path / "four" / "samples").sort_values("sample_id").reset_index(drop=True).drop(
@@ -231,9 +231,9 @@ def test_a_finished_folder_is_refused_then_resumed_without_rerunning_or_forced(s
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "finished" in err and "--resume" in err and "--force" in err
     assert dataset_bytes(out) == before
-    res = build_dataset(spec, out, ExecutorSpec(workers=1), resume=True, progress=False)
+    res = build_dataset(spec, out, ExecutorSpec(workers=1), resume=True, show_progress=False)
     assert res.ran == [] and res.reused == [0, 1] and dataset_bytes(out) == before
-    res = build_dataset(spec, out, ExecutorSpec(workers=1), force=True, progress=False)
+    res = build_dataset(spec, out, ExecutorSpec(workers=1), force=True, show_progress=False)
     assert res.ran == [0, 1] and dataset_bytes(out) == before
 
 
@@ -268,9 +268,9 @@ def test_a_killed_build_resumes_to_the_uninterrupted_dataset(tmp_path):
     assert 2 <= len(kept) < 8, "the kill must land part-way"
     assert not (cut / "labels.parquet").exists()
     spec = load_spec(spec_file)
-    res = build_dataset(spec, cut, ExecutorSpec(workers=1), resume=True, progress=False)
+    res = build_dataset(spec, cut, ExecutorSpec(workers=1), resume=True, show_progress=False)
     assert len(res.reused) == len(kept) and len(res.ran) == 8 - len(kept)
-    build_dataset(spec, tmp_path / "full", ExecutorSpec(workers=1), progress=False)
+    build_dataset(spec, tmp_path / "full", ExecutorSpec(workers=1), show_progress=False)
     assert dataset_bytes(cut) == dataset_bytes(tmp_path / "full")
 
 
@@ -293,5 +293,5 @@ def test_hugging_face_datasets_loads_the_samples_and_labels_as_documented(small,
 def test_a_dask_local_cluster_gives_the_same_bytes(small, tmp_path):
     pytest.importorskip("distributed")
     spec, out, _ = small
-    build_dataset(spec, tmp_path / "dask", ExecutorSpec(dask_local=2), progress=False)
+    build_dataset(spec, tmp_path / "dask", ExecutorSpec(dask_local=2), show_progress=False)
     assert dataset_bytes(tmp_path / "dask") == dataset_bytes(out)

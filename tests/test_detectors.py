@@ -35,7 +35,7 @@ DETECTOR_SPEC = (SMALL_SPEC.replace("n = 4", "n = 10").replace("train = 0.5", "t
 def data(tmp_path_factory):
     folder = tmp_path_factory.mktemp("detectors")
     spec = load_spec(write_spec(folder, DETECTOR_SPEC))
-    res = build_dataset(spec, folder / "data", ExecutorSpec(workers=1), progress=False)
+    res = build_dataset(spec, folder / "data", ExecutorSpec(workers=1), show_progress=False)
     per = res.manifest["counts"]["per_split"]
     assert per["train"] and per["test"] and per["shift"], per
     return folder / "data"

@@ -80,7 +80,7 @@ def test_gymnasium_env_checker_passes(scen):
 
 
 def test_the_checker_passes_on_realistic_hardware_and_the_analytic_plant(scen):
-    for kwargs in ({"hardware": "realistic"}, {"plant": "analytic"}):
+    for kwargs in ({"hardware": "realistic"}, {"plant_kind": "analytic"}):
         env = SemiActiveEnv(scenarios=scen, **kwargs)
         check_env(env, skip_render_check=True)
         env.close()
@@ -186,7 +186,7 @@ def test_reset_with_a_seed_is_deterministic(scen):
 
 def test_fault_distribution_episodes_are_seeded():
     dist = FaultDistribution(duration=2.5, kinds=("step", "bump"))
-    env = SemiActiveEnv(faults=dist, plant="analytic")
+    env = SemiActiveEnv(faults=dist, plant_kind="analytic")
     drawn = [env.reset(seed=s)[1]["scenario"] for s in (1, 1, 2)]
     assert drawn[0] == drawn[1] and drawn[0] != drawn[2]
     cfg = env._ep.config

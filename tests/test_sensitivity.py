@@ -22,7 +22,7 @@ FACTORS = (0.5, 1.0, 1.5)
 def study(tmp_path_factory):
     out = tmp_path_factory.mktemp("sens")
     res = sensitivity.run_sensitivity(SHORT, out, factors=FACTORS, spec=sweep.ExecutorSpec(workers=2),
-                                      progress=False)
+                                      show_progress=False)
     return out, res
 
 

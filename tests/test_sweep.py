@@ -56,13 +56,13 @@ def _table(out):
 
 @pytest.fixture(scope="module")
 def small_cases():
-    return sweep.make_cases(SHORT, GRID, ["none", "passive_on"], plant="analytic")
+    return sweep.make_cases(SHORT, GRID, ["none", "passive_on"], plant_kind="analytic")
 
 
 @pytest.fixture(scope="module")
 def serial_table(small_cases, tmp_path_factory):
     out = tmp_path_factory.mktemp("serial")
-    res = sweep.run_sweep(small_cases, out, sweep.ExecutorSpec(workers=1), progress=False)
+    res = sweep.run_sweep(small_cases, out, sweep.ExecutorSpec(workers=1), show_progress=False)
     assert [r["status"] for r in res.records] == ["ok"] * len(small_cases)
     return _table(out)
 
@@ -124,13 +124,13 @@ def test_case_key_is_stable_and_depends_on_every_input():
 
 # --------------------------------------------------------------------------- executors
 def test_process_pool_gives_the_serial_table_to_the_last_digit(small_cases, serial_table, tmp_path):
-    sweep.run_sweep(small_cases, tmp_path, sweep.ExecutorSpec(workers=2), progress=False)
+    sweep.run_sweep(small_cases, tmp_path, sweep.ExecutorSpec(workers=2), show_progress=False)
     assert _table(tmp_path) == serial_table
 
 
 def test_dask_local_cluster_gives_the_serial_table_to_the_last_digit(small_cases, serial_table, tmp_path):
     pytest.importorskip("distributed")
-    res = sweep.run_sweep(small_cases, tmp_path, sweep.ExecutorSpec(dask_local=2), progress=False)
+    res = sweep.run_sweep(small_cases, tmp_path, sweep.ExecutorSpec(dask_local=2), show_progress=False)
     assert _table(tmp_path) == serial_table
     # It really ran on the cluster's worker processes, not in the driver.
     assert all(not r["worker"].endswith(f":{os.getpid()}") for r in res.records)
@@ -156,8 +156,8 @@ def test_reductions_are_against_none_of_the_same_grid_point(small_cases, serial_
 
 # --------------------------------------------------------------------------- failures
 def test_a_bad_parameter_fails_its_case_only(tmp_path):
-    cases = sweep.make_cases(SHORT, {"hoist.m": [10_000.0, -5.0, 12_000.0]}, ["none"], plant="analytic")
-    res = sweep.run_sweep(cases, tmp_path, sweep.ExecutorSpec(workers=1), progress=False)
+    cases = sweep.make_cases(SHORT, {"hoist.m": [10_000.0, -5.0, 12_000.0]}, ["none"], plant_kind="analytic")
+    res = sweep.run_sweep(cases, tmp_path, sweep.ExecutorSpec(workers=1), show_progress=False)
     assert [r["status"] for r in res.records] == ["ok", "failed", "ok"]
     rows = sweep.read_results(tmp_path / "results.csv")
     assert rows[1]["status"] == "failed" and "HoistParams.m = -5.0 kg is invalid" in rows[1]["error"]
@@ -167,12 +167,12 @@ def test_a_bad_parameter_fails_its_case_only(tmp_path):
 
 
 def test_resume_skips_done_cases_and_retry_failed_reruns_failures(tmp_path):
-    cases = sweep.make_cases(SHORT, {"hoist.m": [10_000.0, -5.0]}, ["none"], plant="analytic")
-    sweep.run_sweep(cases, tmp_path, sweep.ExecutorSpec(workers=1), progress=False)
-    again = sweep.run_sweep(cases, tmp_path, sweep.ExecutorSpec(workers=1), resume=True, progress=False)
+    cases = sweep.make_cases(SHORT, {"hoist.m": [10_000.0, -5.0]}, ["none"], plant_kind="analytic")
+    sweep.run_sweep(cases, tmp_path, sweep.ExecutorSpec(workers=1), show_progress=False)
+    again = sweep.run_sweep(cases, tmp_path, sweep.ExecutorSpec(workers=1), resume=True, show_progress=False)
     assert again.executed == [] and again.skipped == [c.key for c in cases]
     retry = sweep.run_sweep(cases, tmp_path, sweep.ExecutorSpec(workers=1), resume=True, retry_failed=True,
-                            progress=False)
+                            show_progress=False)
     assert retry.executed == [cases[1].key]
 
 
@@ -185,8 +185,8 @@ _DRIVER = textwrap.dedent("""
         # Prototype cases of 4 s (~0.1 s each on the compiled engine): long enough to be stopped part-way.
         base = with_overrides(load_config(ONE_ROW_FIT), {"scenario.duration": 4.0})
         cases = sweep.make_cases(base, {"scenario.speed": [6.0, 7.0, 8.0, 9.0, 10.0, 11.0],
-                                        "fault.height": [0.01, 0.02]}, ["none"], plant="prototype")
-        sweep.run_sweep(cases, sys.argv[1], sweep.ExecutorSpec(workers=int(sys.argv[2])), progress=False)
+                                        "fault.height": [0.01, 0.02]}, ["none"], plant_kind="prototype")
+        sweep.run_sweep(cases, sys.argv[1], sweep.ExecutorSpec(workers=int(sys.argv[2])), show_progress=False)
 """).replace("ONE_ROW_FIT", repr(str(ONE_ROW_FIT)))
 
 
@@ -214,15 +214,15 @@ def test_killed_driver_then_resume_gives_the_uninterrupted_table(tmp_path, worke
         proc.wait()
     cases = sweep.make_cases(with_overrides(one_row_config(), {"scenario.duration": 4.0}),
                              {"scenario.speed": [6.0, 7.0, 8.0, 9.0, 10.0, 11.0], "fault.height": [0.01, 0.02]},
-                             ["none"], plant="prototype")  # the driver's cases
+                             ["none"], plant_kind="prototype")  # the driver's cases
     before = set(sweep.load_records(cut))
     assert 3 <= len(before) < len(cases), "the kill must land part-way"
     _assert_manifest_agrees(cut)
-    res = sweep.run_sweep(cases, cut, sweep.ExecutorSpec(workers=workers), resume=True, progress=False)
+    res = sweep.run_sweep(cases, cut, sweep.ExecutorSpec(workers=workers), resume=True, show_progress=False)
     assert _assert_manifest_agrees(cut) == "complete"
     assert not set(res.executed) & before  # no finished case run twice
     assert set(res.executed) | before == {c.key for c in cases}
-    sweep.run_sweep(cases, full, sweep.ExecutorSpec(workers=1), progress=False)
+    sweep.run_sweep(cases, full, sweep.ExecutorSpec(workers=1), show_progress=False)
     assert _table(cut) == _table(full)
 
 
@@ -249,7 +249,7 @@ def test_dask_worker_killed_mid_sweep_loses_no_case(small_cases, serial_table, t
             os.kill(int(json.loads(recorded[0].read_text())["worker"].rsplit(":", 1)[1]), signal.SIGKILL)
         threading.Thread(target=watch, daemon=True).start()
 
-    res = sweep.run_sweep(small_cases, tmp_path, sweep.ExecutorSpec(dask_local=2), progress=False,
+    res = sweep.run_sweep(small_cases, tmp_path, sweep.ExecutorSpec(dask_local=2), show_progress=False,
                           on_executor=kill_one_worker)
     assert done_at_kill and 1 <= done_at_kill[0] < len(small_cases), "the kill must land part-way"
     assert [r["status"] for r in res.records] == ["ok"] * len(small_cases)
@@ -306,8 +306,8 @@ def test_executor_choice_is_validated():
 def test_a_prototype_case_matches_a_direct_prototype_run(tmp_path):
     base = with_overrides(one_row_config(), {"scenario.duration": 2.0})
     cases = sweep.make_cases(base, {"fault.height": [0.015]}, ["none"])
-    assert cases[0].plant == "prototype"  # the default plant
-    res = sweep.run_sweep(cases, tmp_path, sweep.ExecutorSpec(workers=1), progress=False)
+    assert cases[0].plant_kind == "prototype"  # the default plant
+    res = sweep.run_sweep(cases, tmp_path, sweep.ExecutorSpec(workers=1), show_progress=False)
     rec = res.records[0]
     assert rec["status"] == "ok", rec["error"]
     cfg = with_overrides(base, {"fault.height": 0.015})
@@ -327,7 +327,7 @@ def test_dask_scheduler_address_runs_the_sweep_there(small_cases, serial_table, 
                                   silence_logs=logging.ERROR) as cluster:
         spec = sweep.ExecutorSpec(dask_address=cluster.scheduler_address)
         assert spec.describe() == f"Dask scheduler {cluster.scheduler_address}"
-        sweep.run_sweep(small_cases, tmp_path, spec, progress=False)
+        sweep.run_sweep(small_cases, tmp_path, spec, show_progress=False)
         assert _table(tmp_path) == serial_table
 
 
@@ -339,8 +339,8 @@ def test_unreachable_scheduler_is_a_clear_error(tmp_path, small_cases):
 
 
 def test_a_worker_with_other_code_refuses_the_case(tmp_path):
-    case = sweep.make_cases(SHORT, {"fault.height": [0.01]}, ["none"], plant="analytic")[0]
-    other = sweep.Case(case.base, case.overrides, case.controller, case.plant, code="0123456789ab")
+    case = sweep.make_cases(SHORT, {"fault.height": [0.01]}, ["none"], plant_kind="analytic")[0]
+    other = sweep.Case(case.base, case.overrides, case.controller, case.plant_kind, code="0123456789ab")
     assert other.key != case.key  # results of other code are other results: resume will not reuse them
     rec = sweep.run_case(other)
     assert rec["status"] == "failed" and "install the same hoist-mj version on every worker" in rec["error"]
@@ -353,42 +353,42 @@ def _snapshot(folder):
 
 def test_a_finished_sweep_is_refused_without_resume_or_force_and_left_untouched(small_cases, tmp_path):
     serial = sweep.ExecutorSpec(workers=1)
-    sweep.run_sweep(small_cases, tmp_path, serial, progress=False)
+    sweep.run_sweep(small_cases, tmp_path, serial, show_progress=False)
     before = _snapshot(tmp_path)
     with pytest.raises(OutputError, match=r"holds this sweep, finished \(8 of 8 cases\): rerun with --resume .*"
                                           r"--force"):
-        sweep.run_sweep(small_cases, tmp_path, serial, progress=False)
+        sweep.run_sweep(small_cases, tmp_path, serial, show_progress=False)
     assert _snapshot(tmp_path) == before  # not a byte changed
     # Another sweep into it: refused with or without --resume (its table would replace this one's).
-    other = sweep.make_cases(SHORT, {"scenario.speed": [7.0]}, ["none"], plant="analytic")
+    other = sweep.make_cases(SHORT, {"scenario.speed": [7.0]}, ["none"], plant_kind="analytic")
     for resume in (False, True):
         with pytest.raises(OutputError, match="holds a different sweep: 8 finished case record.*--force"):
-            sweep.run_sweep(other, tmp_path, serial, resume=resume, progress=False)
+            sweep.run_sweep(other, tmp_path, serial, resume=resume, show_progress=False)
     assert _snapshot(tmp_path) == before
     # Resume reuses everything and reruns nothing.
-    again = sweep.run_sweep(small_cases, tmp_path, serial, resume=True, progress=False)
+    again = sweep.run_sweep(small_cases, tmp_path, serial, resume=True, show_progress=False)
     assert again.executed == [] and _assert_manifest_agrees(tmp_path) == "complete"
 
 
 def test_part_of_a_sweep_is_refused_without_resume_and_finished_with_it(small_cases, tmp_path):
     serial = sweep.ExecutorSpec(workers=1)
-    sweep.run_sweep(small_cases[:3], tmp_path, serial, progress=False)
+    sweep.run_sweep(small_cases[:3], tmp_path, serial, show_progress=False)
     with pytest.raises(OutputError, match=r"holds 3 of this sweep's 8 cases, from a finished smaller sweep: rerun "
                                           r"with --resume to finish it"):
-        sweep.run_sweep(small_cases, tmp_path, serial, progress=False)
+        sweep.run_sweep(small_cases, tmp_path, serial, show_progress=False)
     # A larger sweep that contains the finished cases resumes them.
-    res = sweep.run_sweep(small_cases, tmp_path, serial, resume=True, progress=False)
+    res = sweep.run_sweep(small_cases, tmp_path, serial, resume=True, show_progress=False)
     assert len(res.skipped) == 3 and len(res.executed) == 5
 
 
 def test_force_deletes_the_records_and_resume_force_only_the_other_cases(small_cases, tmp_path):
     serial = sweep.ExecutorSpec(workers=1)
-    sweep.run_sweep(small_cases, tmp_path, serial, progress=False)
-    res = sweep.run_sweep(small_cases, tmp_path, serial, force=True, progress=False)
+    sweep.run_sweep(small_cases, tmp_path, serial, show_progress=False)
+    res = sweep.run_sweep(small_cases, tmp_path, serial, force=True, show_progress=False)
     assert len(res.executed) == len(small_cases)  # everything ran again
     part = small_cases[:2]
-    other = sweep.make_cases(SHORT, {"scenario.speed": [7.0]}, ["none"], plant="analytic")
-    res = sweep.run_sweep(part + other, tmp_path, serial, resume=True, force=True, progress=False)
+    other = sweep.make_cases(SHORT, {"scenario.speed": [7.0]}, ["none"], plant_kind="analytic")
+    res = sweep.run_sweep(part + other, tmp_path, serial, resume=True, force=True, show_progress=False)
     assert res.skipped == [c.key for c in part] and res.executed == [other[0].key]
     assert set(sweep.load_records(tmp_path)) == {c.key for c in part + other}  # the 6 others are gone
 
@@ -397,9 +397,9 @@ def test_an_output_path_that_is_a_file_is_refused_before_anything_runs(small_cas
     blocker = tmp_path / "afile"
     blocker.write_text("x")
     with pytest.raises(OutputError, match="is a file: allowed a folder"):
-        sweep.run_sweep(small_cases, blocker, sweep.ExecutorSpec(workers=1), progress=False)
+        sweep.run_sweep(small_cases, blocker, sweep.ExecutorSpec(workers=1), show_progress=False)
     with pytest.raises(OutputError, match="cannot create the output folder"):
-        sweep.run_sweep(small_cases, blocker / "sub", sweep.ExecutorSpec(workers=1), progress=False)
+        sweep.run_sweep(small_cases, blocker / "sub", sweep.ExecutorSpec(workers=1), show_progress=False)
     assert blocker.read_text() == "x"
 
 
@@ -408,7 +408,7 @@ def test_a_second_driver_on_the_same_folder_is_refused(small_cases, tmp_path):
 
     with folder.locked(tmp_path):  # as another live driver would hold it
         with pytest.raises(OutputError, match=f"in use by another sweep \\(pid {os.getpid()} on "):
-            sweep.run_sweep(small_cases, tmp_path, sweep.ExecutorSpec(workers=1), progress=False)
+            sweep.run_sweep(small_cases, tmp_path, sweep.ExecutorSpec(workers=1), show_progress=False)
     assert not (tmp_path / "results.csv").exists()
 
 
@@ -446,19 +446,19 @@ def test_sweep_json_agrees_with_results_csv_wherever_the_driver_is_stopped(tmp_p
     if done:  # finished cases are never deleted by a run that was not asked to
         base = with_overrides(one_row_config(), {"scenario.duration": 4.0})
         cases = sweep.make_cases(base, {"scenario.speed": [6.0, 7.0, 8.0, 9.0, 10.0, 11.0],
-                                        "fault.height": [0.01, 0.02]}, ["none"], plant="prototype")
+                                        "fault.height": [0.01, 0.02]}, ["none"], plant_kind="prototype")
         with pytest.raises(OutputError, match=rf"holds this sweep, interrupted \({done} of 12 cases done\)"):
-            sweep.run_sweep(cases, out, sweep.ExecutorSpec(workers=1), progress=False)
+            sweep.run_sweep(cases, out, sweep.ExecutorSpec(workers=1), show_progress=False)
         assert len(sweep.load_records(out)) == done
 
 
 def test_stale_temporaries_are_cleaned_on_resume(small_cases, tmp_path):
-    sweep.run_sweep(small_cases[:2], tmp_path, sweep.ExecutorSpec(workers=1), progress=False)
+    sweep.run_sweep(small_cases[:2], tmp_path, sweep.ExecutorSpec(workers=1), show_progress=False)
     stale = [tmp_path / "cases" / f".{small_cases[3].key}.tmp4242.json", tmp_path / ".results.tmp4242.csv",
              tmp_path / ".sweep.tmp99.json"]
     for p in stale:
         p.write_text("")  # what a kill during a write leaves
-    res = sweep.run_sweep(small_cases, tmp_path, sweep.ExecutorSpec(workers=1), resume=True, progress=False)
+    res = sweep.run_sweep(small_cases, tmp_path, sweep.ExecutorSpec(workers=1), resume=True, show_progress=False)
     assert not any(p.exists() for p in stale) and len(res.skipped) == 2
 
 
@@ -573,8 +573,8 @@ def test_run_warnings_name_the_event_the_shoe_and_the_time():
 
 def test_a_case_with_lost_contact_is_a_warning_with_the_event_in_its_own_column(tmp_path):
     # preload = 0: the rollers touch their guides with no force, so they are off them from t = 0.
-    cases = sweep.make_cases(SHORT, {"hoist.preload": [2000.0, 0.0]}, ["none"], plant="analytic")
-    res = sweep.run_sweep(cases, tmp_path, sweep.ExecutorSpec(workers=1), progress=False)
+    cases = sweep.make_cases(SHORT, {"hoist.preload": [2000.0, 0.0]}, ["none"], plant_kind="analytic")
+    res = sweep.run_sweep(cases, tmp_path, sweep.ExecutorSpec(workers=1), show_progress=False)
     assert [r["status"] for r in res.records] == ["ok", "warning"]
     rows = sweep.read_results(tmp_path / "results.csv")
     assert rows[0]["warning"] == "" and rows[1]["status"] == "warning" and rows[1]["error"] == ""

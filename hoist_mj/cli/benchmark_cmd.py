@@ -125,7 +125,7 @@ def cmd_benchmark(args) -> int:
         bar = progress_bar("benchmark", per_board * len(labels), unit="run", count_failures=False)
         try:
             for label in labels:
-                board = run_benchmark(names, scen, args.budget, out / label, plant=args.plant, map_fn=map_fn,
+                board = run_benchmark(names, scen, args.budget, out / label, plant_kind=args.plant, map_fn=map_fn,
                                       seed=args.seed, realism=realism(label), label=label,
                                       progress=bar.update)
                 board["wall_time_s"] = time.perf_counter() - t0

@@ -55,7 +55,7 @@ def cmd_dataset(args) -> int:
         print(f"hoist-mj dataset: warning: {line}", file=sys.stderr)
 
     try:
-        res = build_dataset(spec, out, exec_spec, resume=args.resume, force=args.force, progress=not args.json,
+        res = build_dataset(spec, out, exec_spec, resume=args.resume, force=args.force, show_progress=not args.json,
                             notify=notify)
     except KeyboardInterrupt:
         kept = len(list((out / SAMPLES).glob("part-*.parquet"))) if (out / SAMPLES).is_dir() else 0

@@ -48,7 +48,7 @@ def _gallery_entries(compare_names) -> list[tuple[str, str, str]]:
     return entries
 
 
-def make_all(config: Config, out: str | Path, plant: str = "prototype", progress=None,
+def make_all(config: Config, out: str | Path, plant_kind: str = "prototype", progress=None,
              sensitivity_factors=None) -> dict:
     """Run everything the figures need and write them with ``README.md`` into ``out``."""
     from hoist_mj.studies import sensitivity
@@ -74,14 +74,14 @@ def make_all(config: Config, out: str | Path, plant: str = "prototype", progress
     tick(2)
     done["damper"] = damper_report.run(out / "damper")
     tick(3)
-    summary, results = compare(config, out / "compare", plant_kind=plant)
+    summary, results = compare(config, out / "compare", plant_kind=plant_kind)
     compare_figures.write_figures(results, config, out / "compare")
     compare_figures.table5_bars(summary, out / "compare" / "table5_bars.png")
     tick(4)
     kwargs = {} if sensitivity_factors is None else {"factors": sensitivity_factors}
     # A figures run regenerates: reuse the finished cases of this study, replace any other.
-    sens = sensitivity.run_sensitivity(config, out / "sensitivity", plant=plant, progress=False, resume=True,
-                                       force=True, **kwargs)
+    sens = sensitivity.run_sensitivity(config, out / "sensitivity", plant_kind=plant_kind, show_progress=False,
+                                       resume=True, force=True, **kwargs)
     sensitivity_figures.write_figures(sens.table, out / "sensitivity")
     tick(5)
     entries = _gallery_entries(summary["controllers"])
@@ -107,7 +107,7 @@ def cmd_figures(args) -> int:
     cfg = load_args_config(args)
     out = out_dir(args)
     bar = Progress("figures", enabled=not args.json)
-    info = make_all(cfg, out, plant=args.plant, progress=bar)
+    info = make_all(cfg, out, plant_kind=args.plant, progress=bar)
     bar.close()
     if args.json:
         print(dump(info))

@@ -71,10 +71,10 @@ def cmd_sensitivity(args) -> int:
         print(f"hoist-mj sensitivity: note: {note}", file=sys.stderr)
     out = Path(args.out)
     try:
-        res = run_sensitivity(cfg, out, parameters=params, factors=factors, plant=args.plant,
+        res = run_sensitivity(cfg, out, parameters=params, factors=factors, plant_kind=args.plant,
                               spec=spec_from_args(args), resume=args.resume,
                               retry_failed=getattr(args, "retry_failed", False), force=getattr(args, "force", False),
-                              progress=not args.json)
+                              show_progress=not args.json)
     except KeyboardInterrupt:
         return interrupted("sensitivity", out)
     from hoist_mj.views.sensitivity_figures import write_figures

@@ -137,8 +137,8 @@ def cmd_sweep(args) -> int:
     from hoist_mj.views.sweep_heatmap import heatmap
 
     base = load_config(args.config)
-    grid, controllers, grid_plant = load_grid(args.grid)
-    plant = args.plant or grid_plant or "prototype"
+    grid, controllers, grid_plant_kind = load_grid(args.grid)
+    plant_kind = args.plant or grid_plant_kind or "prototype"
     check_controllers(controllers)
     added = []
     if BASELINE not in controllers and not args.no_baseline:
@@ -146,14 +146,14 @@ def cmd_sweep(args) -> int:
         added = [BASELINE]
     if args.retry_failed and not args.resume:
         raise ParameterError("--retry-failed needs --resume")
-    cases = make_cases(base, grid, controllers, plant)
+    cases = make_cases(base, grid, controllers, plant_kind)
     spec = spec_from_args(args)
     out = Path(args.out)
-    manifest = {"grid": grid, "controllers": controllers, "added_baseline": added, "plant": plant,
+    manifest = {"grid": grid, "controllers": controllers, "added_baseline": added, "plant": plant_kind,
                 "base_config": config_to_dict(base)}
     try:
         res = run_sweep(cases, out, spec, resume=args.resume, retry_failed=args.retry_failed,
-                        force=getattr(args, "force", False), progress=not args.json, grid_keys=list(grid),
+                        force=getattr(args, "force", False), show_progress=not args.json, grid_keys=list(grid),
                         manifest=manifest)
     except KeyboardInterrupt:
         return interrupted("sweep", out)
@@ -165,7 +165,7 @@ def cmd_sweep(args) -> int:
         print(_dump(summary))
         return status
     print(f"Sweep of {len(cases)} cases ({' x '.join(str(len(v)) for v in grid.values())} grid points x "
-          f"{len(controllers)} controllers) on the {plant} plant, {res.executor}")
+          f"{len(controllers)} controllers) on the {plant_kind} plant, {res.executor}")
     if added:
         print("  added controller 'none' as the baseline for the RMS/mean/max reductions")
     print(f"  ran {len(res.executed)}, skipped {len(res.skipped)} already done, {len(res.failed)} failed, "

@@ -74,6 +74,7 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
+from hoist_mj.deprecation import renamed_keywords
 from hoist_mj.errors import ParameterError
 from hoist_mj.model.config_io import config_from_dict
 from hoist_mj.sim.contact import CONTACT_LOST_FORCE, RIM_BOUNCE_MAX_S
@@ -136,7 +137,7 @@ class SemiActiveEnv(gymnasium.Env):
         Draw each episode's fault, mass and speed from this instead of a file.
     hardware : ``"ideal"`` (default), ``"realistic"`` (the benchmark's realistic leaderboard: 20 ms
         damper lag, MEMS sensors, estimated velocities) or a dict of config sections.
-    plant : a registered plant (``hoist_mj.sim.plants.PLANTS``): ``"prototype"`` (default) or ``"analytic"``.
+    plant_kind : a registered plant (``hoist_mj.sim.plants.PLANTS``): ``"prototype"`` (default) or ``"analytic"``.
     config : the base config the scenarios apply over (None, a ``Config``, a TOML path or a config dict).
     reward : ``"score"`` (default) or ``"squared"`` (:mod:`hoist_mj.envs.reward`).
     energy_penalty : score per J of damper energy (default 0).
@@ -152,7 +153,9 @@ class SemiActiveEnv(gymnasium.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
 
-    def __init__(self, scenarios=None, role: str = "train", faults=None, hardware="ideal", plant: str = "prototype",
+    @renamed_keywords(plant="plant_kind")
+    def __init__(self, scenarios=None, role: str = "train", faults=None, hardware="ideal",
+                 plant_kind: str = "prototype",
                  config=None, reward: str = "score", energy_penalty: float = 0.0, chatter_penalty: float = 0.0,
                  failure_penalty: float = 1.0, randomize_noise: bool = False, render_mode: str | None = None,
                  render_width: int = 480, render_height: int = 360, camera: str = "container"):
@@ -161,16 +164,16 @@ class SemiActiveEnv(gymnasium.Env):
         from .episodes import EpisodeSource
         from .reward import REWARDS
 
-        check_plant(plant)
+        check_plant(plant_kind)
         if reward not in REWARDS:
             raise ParameterError(f"SemiActiveEnv.reward = {reward!r} is invalid: allowed one of "
                                  f"{', '.join(map(repr, REWARDS))}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ParameterError(f"SemiActiveEnv.render_mode = {render_mode!r} is invalid: allowed None or "
                                  "'rgb_array'")
-        if render_mode is not None and plant != "prototype":
-            raise ParameterError(f"SemiActiveEnv.render_mode = {render_mode!r} needs plant = 'prototype' "
-                                 f"(got {plant!r}): only the MuJoCo prototype has a picture")
+        if render_mode is not None and plant_kind != "prototype":
+            raise ParameterError(f"SemiActiveEnv.render_mode = {render_mode!r} needs plant_kind = 'prototype' "
+                                 f"(got {plant_kind!r}): only the MuJoCo prototype has a picture")
         if render_mode is not None:
             from hoist_mj.views.render import CAMERAS
 
@@ -184,7 +187,7 @@ class SemiActiveEnv(gymnasium.Env):
             raise ParameterError(f"SemiActiveEnv.randomize_noise = {randomize_noise!r} is invalid: allowed True "
                                  "or False")
         self.source = EpisodeSource(scenarios, role, faults, hardware, config)
-        self.plant_kind = plant
+        self.plant_kind = plant_kind
         self.render_mode = render_mode
         self._render_size = (render_width, render_height)
         self._camera = camera

@@ -78,10 +78,11 @@ def excitation_terms(Gw0, Gw1, R_acc, W, E, r_acc):
 
 @kernel_jit(types.void(types.int64, types.int64, _A2, _A2, _A2, _A2, _A2, _A2, _A2, _A1, _A1, types.int64[::1], _A1,
                        _A1, _A1, _A2, _A3, types.int64[::1]))
-def run_ticks(k0, k1, A, B, MT, S, G, W, E, r_acc, side, chain_iw, chain_w, z, plant, scalars, per_shoe, stop):
+def run_ticks(k0, k1, A, B, MT, S, G, W, E, r_acc, side, chain_iw, chain_w, z, dt_preload_kr_cr, scalars, per_shoe,
+              stop):
     """Ticks ``k0 .. k1 - 1`` (the last tick of the run, ``scalars.shape[1] - 1``, does not advance).
 
-    ``plant = [dt, preload, k_r, c_r]``; ``z = [x; u]`` carries the state and the
+    ``dt_preload_kr_cr = [dt, preload, k_r, c_r]`` (s, N, N/m, N s/m); ``z = [x; u]`` carries the state and the
     forces last set between calls; ``W[k]`` is the excitation at tick k and
     ``E``, ``r_acc`` its terms (:func:`excitation_terms`); ``chain_iw``, ``chain_w``
     the control chain (:meth:`hoist_kernels.chain.Chain.pack`).
@@ -90,7 +91,7 @@ def run_ticks(k0, k1, A, B, MT, S, G, W, E, r_acc, side, chain_iw, chain_w, z, p
     n_x = 2 * n_q
     n_z = MT.shape[0]
     last = scalars.shape[1] - 1
-    dt, preload, k_r, c_r = plant[0], plant[1], plant[2], plant[3]
+    dt, preload, k_r, c_r = dt_preload_kr_cr[0], dt_preload_kr_cr[1], dt_preload_kr_cr[2], dt_preload_kr_cr[3]
     x = z[:n_x]
     u = z[n_x:]
     x_new = np.empty(n_x)

@@ -155,7 +155,7 @@ class _CompiledAnalytic:
             h = plant.config.hoist
             plant._compiled_inputs = {"A": A, "B": B, "MT": MT, "S": S, "G": G, "W": W, "E": E, "r_acc": r_acc,
                                       "side": c(plant.side_sign, dtype=np.float64),
-                                      "consts": np.array([plant.dt, h.preload, h.k_r, h.c_r])}
+                                      "dt_preload_kr_cr": np.array([plant.dt, h.preload, h.k_r, h.c_r])}
         return plant._compiled_inputs
 
     def run(self, chain, *, label: str, progress=None, refused=None) -> dict[str, np.ndarray]:
@@ -181,7 +181,7 @@ class _CompiledAnalytic:
         for k0 in range(0, n, step):
             k1 = min(k0 + step, n)
             al.run_ticks(k0, k1, p["A"], p["B"], p["MT"], p["S"], p["G"], p["W"], p["E"], p["r_acc"], p["side"],
-                         chain_iw, chain_w, z, p["consts"], scalars, per_shoe, stop)
+                         chain_iw, chain_w, z, p["dt_preload_kr_cr"], scalars, per_shoe, stop)
             if stop[0] == 1:
                 k = int(stop[1])
                 refused(chain_w[W_COMMAND:W_COMMAND + 4].copy(), k)

@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from hoist_mj.deprecation import renamed_keywords
 from hoist_mj.errors import ParameterError, UserError
 from hoist_mj.model.config_io import config_from_dict, config_to_dict, merge_sections, read_toml, resolve_files
 
@@ -374,7 +375,9 @@ def _baselines(runner: Runner, scenarios: dict[str, dict], plant: str) -> dict[s
     return dict(zip(scenarios, res))
 
 
-def run_benchmark(names: list[str], scenarios: ScenarioSet, budget: int, out: Path, *, plant: str = "prototype",
+@renamed_keywords(plant="plant_kind")
+def run_benchmark(names: list[str], scenarios: ScenarioSet, budget: int, out: Path, *,
+                  plant_kind: str = "prototype",
                   map_fn: MapFn = serial_map, seed: int = 0, realism: dict | None = None,
                   progress: Callable[[int], None] | None = None, label: str = "ideal") -> dict:
     """Tune and score every controller in ``names``; write and return the leaderboard dict.
@@ -391,22 +394,22 @@ def run_benchmark(names: list[str], scenarios: ScenarioSet, budget: int, out: Pa
     realism = hardware(label) if realism is None else realism
     train = {k: {**v, **copy.deepcopy(realism)} for k, v in scenarios.train.items()}  # sections replaced whole
     held = {k: {**v, **copy.deepcopy(realism)} for k, v in scenarios.heldout.items()}
-    base_train, base_held = _baselines(runner, train, plant), _baselines(runner, held, plant)
-    board: dict[str, Any] = {"objective": OBJECTIVE, "budget": budget, "plant": plant, "leaderboard": label,
+    base_train, base_held = _baselines(runner, train, plant_kind), _baselines(runner, held, plant_kind)
+    board: dict[str, Any] = {"objective": OBJECTIVE, "budget": budget, "plant": plant_kind, "leaderboard": label,
                              "scenarios": {"train": sorted(train), "heldout": sorted(held),
                                            "source": scenarios.source},
                              "realism": realism, "hardware": describe_hardware(realism), "controllers": {}}
     for name in names:
         space = controllers.tuning_space(name, config_from_dict(next(iter(train.values()))))
-        t = tune(runner, name, space, budget, train, base_train, plant, tuner_seed(seed, name))
+        t = tune(runner, name, space, budget, train, base_train, plant_kind, tuner_seed(seed, name))
         params = _params_tuple(t.tuned_params)
-        res = runner.run([Evaluation(name, params, s, cfg, plant) for s, cfg in held.items()])
+        res = runner.run([Evaluation(name, params, s, cfg, plant_kind) for s, cfg in held.items()])
         heldout = {}
         for s, r in zip(held, res):
             heldout[s] = {"score": score(r, base_held[s]), "rms": r["rms"], "max": r["max"], "peak": r["peak"],
                           "damper_energy": r["damper_energy"], "chatter": r["chatter"], "warnings": r["warnings"],
                           "rms_reduction_pct": reduction_pct(r["rms"], base_held[s]["rms"]),
-                          "peak_reduction_pct": reduction_pct(r["peak"], base_held[s]["peak"]), "plant": plant}
+                          "peak_reduction_pct": reduction_pct(r["peak"], base_held[s]["peak"]), "plant": plant_kind}
         board["controllers"][name] = {
             "tuned_params": t.tuned_params, "default_params": t.default_params, "trials": t.trials,
             "train_score": t.train_score, "heldout": heldout,

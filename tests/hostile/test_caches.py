@@ -20,24 +20,24 @@ def test_editing_a_profile_csv_between_runs_is_never_a_cache_hit(tmp_path, toml)
     csv = tmp_path / "survey.csv"
     csv.write_text(PROFILE.format(h=0.01))
     cfg = load_config(toml(CONFIG))
-    cases = sweep.make_cases(cfg, {"scenario.speed": [9.0]}, ["none"], plant="analytic")
-    first = sweep.run_sweep(cases, tmp_path / "out", sweep.ExecutorSpec(workers=1), progress=False)
+    cases = sweep.make_cases(cfg, {"scenario.speed": [9.0]}, ["none"], plant_kind="analytic")
+    first = sweep.run_sweep(cases, tmp_path / "out", sweep.ExecutorSpec(workers=1), show_progress=False)
     old_peak = first.records[0]["metrics"]["impact_peak"]
     ev_before = Evaluation("none", (), "s", {"faults": [{"kind": "profile", "file": str(csv)}]}, "analytic")
     key_before = ev_before.key
 
     csv.write_text(PROFILE.format(h=0.02))  # the survey edited, same path
     cfg = load_config(toml(CONFIG))
-    edited = sweep.make_cases(cfg, {"scenario.speed": [9.0]}, ["none"], plant="analytic")
+    edited = sweep.make_cases(cfg, {"scenario.speed": [9.0]}, ["none"], plant_kind="analytic")
     assert edited[0].key != cases[0].key
     # The benchmark's key follows the same rule (one function: hoist_mj.studies.cache_key).
     assert Evaluation("none", (), "s", ev_before.config, "analytic").key != key_before
     assert files_read(ev_before.config) == [str(csv)]
     # --resume refuses to mix the old survey's results in, and says why ...
     with pytest.raises(OutputError, match="input file .*edited since"):
-        sweep.run_sweep(edited, tmp_path / "out", sweep.ExecutorSpec(workers=1), resume=True, progress=False)
+        sweep.run_sweep(edited, tmp_path / "out", sweep.ExecutorSpec(workers=1), resume=True, show_progress=False)
     # ... and with --force it runs the edited survey: the number of a fresh run of it.
     res = sweep.run_sweep(edited, tmp_path / "out", sweep.ExecutorSpec(workers=1), resume=True, force=True,
-                          progress=False)
+                          show_progress=False)
     fresh = summarize(cosim.run(cfg, "none", plant_kind="analytic"), cfg)["impact_peak"]
     assert res.skipped == [] and res.records[0]["metrics"]["impact_peak"] == fresh != old_peak

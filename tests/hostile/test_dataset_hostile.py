@@ -31,7 +31,7 @@ def clean(tmp_path_factory):
     """The small dataset built once, untouched: what every repaired build must equal byte for byte."""
     folder = tmp_path_factory.mktemp("clean")
     spec = load_spec(write_spec(folder))
-    build_dataset(spec, folder / "out", ExecutorSpec(workers=1), progress=False)
+    build_dataset(spec, folder / "out", ExecutorSpec(workers=1), show_progress=False)
     return spec, dataset_bytes(folder / "out")
 
 
@@ -132,7 +132,7 @@ def test_a_dataset_too_big_for_the_disk_is_refused_before_anything_runs(tmp_path
 
     monkeypatch.setattr(dataset_engine.shutil, "disk_usage", lambda path: Tiny)
     with pytest.raises(OutputError, match=r"needs at least .* GB .* has 1 GB free"):
-        build_dataset(spec, tmp_path / "out", ExecutorSpec(workers=1), progress=False)
+        build_dataset(spec, tmp_path / "out", ExecutorSpec(workers=1), show_progress=False)
     assert not list((tmp_path / "out").glob("samples/part-*"))
 
 
@@ -147,7 +147,7 @@ def test_an_output_path_that_is_a_file_is_refused(tmp_path, capsys):
 # --------------------------------------------------------------------------- broken folders
 def _build_in(tmp_path: Path, clean_spec) -> Path:
     out = tmp_path / "out"
-    build_dataset(clean_spec, out, ExecutorSpec(workers=1), progress=False)
+    build_dataset(clean_spec, out, ExecutorSpec(workers=1), show_progress=False)
     return out
 
 
@@ -167,7 +167,7 @@ def test_a_corrupted_shard_is_found_on_resume_and_made_again(tmp_path, clean, da
         data = bytearray(b"PAR1" + os.urandom(1000) + b"PAR1")
     shard.write_bytes(bytes(data))
     said = []
-    res = build_dataset(spec, out, ExecutorSpec(workers=1), resume=True, progress=False, notify=said.append)
+    res = build_dataset(spec, out, ExecutorSpec(workers=1), resume=True, show_progress=False, notify=said.append)
     assert res.ran == [1] and res.reused == [0] and res.repaired == [shard.name]
     assert len(said) == 1 and shard.name in said[0] and "made again" in said[0]
     assert dataset_bytes(out) == reference
@@ -193,12 +193,12 @@ def test_a_shard_of_another_dataset_is_refused_on_resume(tmp_path, clean):
     spec, _ = clean
     out = _build_in(tmp_path, spec)
     other = load_spec(write_spec(tmp_path, SMALL_SPEC.replace("seed = 3", "seed = 5"), "other.toml"))
-    build_dataset(other, tmp_path / "other", ExecutorSpec(workers=1), progress=False)
+    build_dataset(other, tmp_path / "other", ExecutorSpec(workers=1), show_progress=False)
     (out / "dataset.json").unlink()  # nothing but the shard itself can tell
     (out / "samples" / "part-00001.parquet").write_bytes((tmp_path / "other" / "samples" /
                                                            "part-00001.parquet").read_bytes())
     with pytest.raises(OutputError, match="made by another dataset"):
-        build_dataset(spec, out, ExecutorSpec(workers=1), resume=True, progress=False)
+        build_dataset(spec, out, ExecutorSpec(workers=1), resume=True, show_progress=False)
 
 
 def test_a_users_own_readme_is_not_taken_for_a_dataset(tmp_path, clean):
@@ -206,7 +206,7 @@ def test_a_users_own_readme_is_not_taken_for_a_dataset(tmp_path, clean):
     out = tmp_path / "out"
     out.mkdir()
     (out / "README.md").write_text("my notes")
-    build_dataset(spec, out, ExecutorSpec(workers=1), progress=False)  # not refused: nothing of a dataset there
+    build_dataset(spec, out, ExecutorSpec(workers=1), show_progress=False)  # not refused: nothing of a dataset there
     assert dataset_bytes(out) == reference
 
 
@@ -271,7 +271,7 @@ def test_ctrl_c_prints_one_line_keeps_the_shards_and_resume_finishes(tmp_path, c
     code, err = _run("dataset", "--spec", str(spec_file), "--out", str(out), "--workers", "1", "--resume")
     assert code == 0, err
     assert [json.loads((out / "dataset.json").read_text())["counts"]["samples"]] == [spec.n]
-    build_dataset(load_spec(spec_file), tmp_path / "full", ExecutorSpec(workers=1), progress=False)
+    build_dataset(load_spec(spec_file), tmp_path / "full", ExecutorSpec(workers=1), show_progress=False)
     assert dataset_bytes(out) == dataset_bytes(tmp_path / "full")
 
 
@@ -324,7 +324,7 @@ def test_ctrl_c_disguised_as_another_error_by_the_call_it_lands_in_still_stops_t
     inherited = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         with pytest.raises(KeyboardInterrupt):
-            build_dataset(spec, tmp_path / "out", ExecutorSpec(workers=1), progress=False)
+            build_dataset(spec, tmp_path / "out", ExecutorSpec(workers=1), show_progress=False)
         assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # the build put it back
     finally:
         signal.signal(signal.SIGINT, inherited)

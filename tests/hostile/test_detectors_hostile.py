@@ -19,7 +19,7 @@ SPEC = (SMALL_SPEC.replace("n = 4", "n = 6").replace("train = 0.5", "train = 0.5
 def data(tmp_path_factory):
     folder = tmp_path_factory.mktemp("data")
     spec = load_spec(write_spec(folder, SPEC))
-    build_dataset(spec, folder / "data", ExecutorSpec(workers=1), progress=False)
+    build_dataset(spec, folder / "data", ExecutorSpec(workers=1), show_progress=False)
     return folder / "data"
 
 
@@ -115,7 +115,7 @@ def test_bad_arguments_are_one_line(tmp_path, data, argv, needle, capsys):
 def test_a_dataset_without_train_samples_cannot_fit_a_learning_detector(tmp_path, capsys):
     text = SPEC.replace("train = 0.5", "train = 0.0").replace("test = 0.5", "test = 1.0")
     spec = load_spec(write_spec(tmp_path, text))
-    build_dataset(spec, tmp_path / "d", ExecutorSpec(workers=1), progress=False)
+    build_dataset(spec, tmp_path / "d", ExecutorSpec(workers=1), show_progress=False)
     assert _detectors(tmp_path, "--data", str(tmp_path / "d"), "--detectors", "sklearn_classifier") == 2
     _one_line(capsys, "has no train sample")
 

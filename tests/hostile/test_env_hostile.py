@@ -26,7 +26,7 @@ def scen(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def env(scen):
-    e = SemiActiveEnv(scenarios=scen, plant="analytic")
+    e = SemiActiveEnv(scenarios=scen, plant_kind="analytic")
     yield e
     e.close()
 
@@ -82,7 +82,7 @@ def test_bad_reset_options_are_refused(env, options, match):
 
 
 def test_step_before_reset_and_after_the_end_are_refused(scen):
-    e = SemiActiveEnv(scenarios=scen, plant="analytic")
+    e = SemiActiveEnv(scenarios=scen, plant_kind="analytic")
     with pytest.raises(ParameterError, match="call reset\\(\\) first"):
         e.step(np.zeros(4))
     e.reset(seed=0)
@@ -102,14 +102,14 @@ def test_step_before_reset_and_after_the_end_are_refused(scen):
     ({"hardware": {"damper": {"time_constant_up": -1.0}}}, ParameterError,
      r"DamperDynamicsParams.time_constant_up = -1.0 s is invalid"),
     ({"hardware": {"sensor": {"acc_noise": 0.1}}}, ParameterError, r"sensor"),
-    ({"plant": "adams"}, ParameterError, r"plant = 'adams' is invalid: allowed one of prototype, analytic"),
+    ({"plant_kind": "adams"}, ParameterError, r"plant = 'adams' is invalid: allowed one of prototype, analytic"),
     ({"role": "test"}, ParameterError, r"SemiActiveEnv.role = 'test' is invalid: allowed one of 'train', 'heldout'"),
     ({"reward": "rms"}, ParameterError, r"SemiActiveEnv.reward = 'rms' is invalid: allowed one of 'score', 'squared'"),
     ({"energy_penalty": -1.0}, ParameterError, r"SemiActiveEnv.energy_penalty = -1.0 per J is invalid"),
     ({"chatter_penalty": float("nan")}, ParameterError, r"SemiActiveEnv.chatter_penalty = nan per A/s"),
     ({"failure_penalty": "big"}, ParameterError, r"SemiActiveEnv.failure_penalty = 'big' is invalid"),
     ({"render_mode": "human"}, ParameterError, r"render_mode = 'human' is invalid: allowed None or 'rgb_array'"),
-    ({"render_mode": "rgb_array", "plant": "analytic"}, ParameterError, r"needs plant = 'prototype'"),
+    ({"render_mode": "rgb_array", "plant_kind": "analytic"}, ParameterError, r"needs plant_kind = 'prototype'"),
     ({"render_mode": "rgb_array", "camera": "roof"}, ParameterError, r"camera = 'roof' is invalid"),
     ({"render_mode": "rgb_array", "render_width": 0}, ParameterError, r"render_width = 0 px is invalid"),
     ({"randomize_noise": "yes"}, ParameterError, r"randomize_noise = 'yes' is invalid"),
@@ -138,7 +138,7 @@ def test_a_malformed_scenario_file_is_refused(tmp_path):
 
 def test_a_relative_scenario_path_from_another_folder(scen, monkeypatch, tmp_path):
     monkeypatch.chdir(scen.parent)
-    e = SemiActiveEnv(scenarios=scen.name, plant="analytic")
+    e = SemiActiveEnv(scenarios=scen.name, plant_kind="analytic")
     monkeypatch.chdir(tmp_path)  # a later reset does not read the file again
     obs, info = e.reset(seed=0)
     assert info["scenario"] == "step"
@@ -151,4 +151,4 @@ def test_a_scenario_too_short_for_the_window_is_refused(tmp_path):
     # Refused when the scenario file is read (the benchmark's own check), before any episode.
     with pytest.raises(ParameterError, match=r"short.toml: scenario \[train.a\]: scenario.duration = 0.5 s is "
                                              "invalid: the post-passage window starts"):
-        SemiActiveEnv(scenarios=f, plant="analytic").reset(seed=0)
+        SemiActiveEnv(scenarios=f, plant_kind="analytic").reset(seed=0)

@@ -37,7 +37,7 @@ def test_a_fault_index_without_faults_says_there_is_none(toml):
     assert "0--1" not in str(err.value)
     # A sweep grid naming that fault is refused once, before any case (not a failed row per case).
     with pytest.raises(ParameterError, match=r"grid key 'faults.0.height' is invalid: the config has no fault"):
-        sweep.make_cases(cfg, {"faults.0.height": [0.01]}, ["none"], plant="analytic")
+        sweep.make_cases(cfg, {"faults.0.height": [0.01]}, ["none"], plant_kind="analytic")
 
 
 def test_validate_with_a_run_that_ends_before_the_window_is_refused_before_the_runs(toml, monkeypatch):
@@ -67,15 +67,15 @@ def test_cosim_run_takes_a_dict_in_the_toml_layout_as_the_config():
 def test_a_grid_value_that_is_no_number_or_a_repeated_controller_is_refused_before_any_case(tmp_path):
     base = default_config()
     with pytest.raises(ParameterError, match=r"grid key 'scenario.speed' = \[9.0, nan\] is invalid: nan is not"):
-        sweep.make_cases(base, {"scenario.speed": [9.0, float("nan")]}, ["none"], plant="analytic")
+        sweep.make_cases(base, {"scenario.speed": [9.0, float("nan")]}, ["none"], plant_kind="analytic")
     with pytest.raises(ParameterError, match=r"controller\(s\) 'none' named more than once"):
-        sweep.make_cases(base, {"scenario.speed": [9.0]}, ["none", "none"], plant="analytic")
+        sweep.make_cases(base, {"scenario.speed": [9.0]}, ["none", "none"], plant_kind="analytic")
 
 
 def test_a_grid_key_naming_a_field_the_fault_lacks_is_refused_before_any_case():
     with pytest.raises(ParameterError, match=r"grid key 'fault.amplitude' is invalid: faults\[0\] is a step fault, "
                                              r"which has no 'amplitude'"):
-        sweep.make_cases(default_config(), {"fault.amplitude": [0.01]}, ["none"], plant="analytic")
+        sweep.make_cases(default_config(), {"fault.amplitude": [0.01]}, ["none"], plant_kind="analytic")
     # Varying the kind too is fine: the bump has a length.
     assert len(sweep.make_cases(default_config(), {"fault.kind": ["bump"], "fault.length": [0.4]}, ["none"])) == 1
 

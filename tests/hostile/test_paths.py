@@ -44,7 +44,7 @@ def test_sweep_grids_read_a_relative_file_from_their_own_folder(two_folders):
     grid, _, _ = sweep.load_grid(g)
     assert grid["faults.0.file"] == [str((two_folders / "survey.csv").resolve())]
     (two_folders / "c.toml").write_text('[[faults]]\nkind = "profile"\nfile = "survey.csv"\n')
-    (case,) = sweep.make_cases(load_config(two_folders / "c.toml"), grid, ["none"], plant="analytic")
+    (case,) = sweep.make_cases(load_config(two_folders / "c.toml"), grid, ["none"], plant_kind="analytic")
     assert [p for p, _ in case.files] == [str((two_folders / "survey.csv").resolve())]
 
 

@@ -45,7 +45,7 @@ def test_bend_amplitude_elasticity_is_one_on_the_linear_model(tmp_path):
     # and the linear model's response scale with the amplitude: E = 1 within 1e-3.
     cfg = with_overrides(load_config(EXAMPLES / "bend.toml"), {"scenario.duration": 3.0})
     res = sensitivity.run_sensitivity(cfg, tmp_path, parameters=["bend_amplitude"], factors=(0.9, 1.0, 1.1),
-                                      plant="analytic", spec=ExecutorSpec(workers=1), progress=False)
+                                      plant_kind="analytic", spec=ExecutorSpec(workers=1), show_progress=False)
     entry = res.table["bend_amplitude"]
     assert entry["key"] == "faults.0.amplitude" and entry["unit"] == "m"
     assert entry["elasticity"] == pytest.approx(1.0, abs=1e-3)

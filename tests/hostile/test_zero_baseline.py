@@ -57,8 +57,8 @@ def test_the_benchmark_refuses_a_scenario_without_fault_energy_by_name(toml):
 
 def test_sweep_reductions_against_a_zero_baseline_are_empty_cells(tmp_path, toml):
     cfg = load_config(toml(ZERO_STEP))
-    cases = sweep.make_cases(cfg, {"scenario.speed": [9.0]}, ["none", "passive_on"], plant="analytic")
-    res = sweep.run_sweep(cases, tmp_path / "o", sweep.ExecutorSpec(workers=1), progress=False)
+    cases = sweep.make_cases(cfg, {"scenario.speed": [9.0]}, ["none", "passive_on"], plant_kind="analytic")
+    res = sweep.run_sweep(cases, tmp_path / "o", sweep.ExecutorSpec(workers=1), show_progress=False)
     assert all(v is None for r in res.reductions.values() for v in r.values())
     rows = sweep.read_results(tmp_path / "o" / "results.csv")
     assert [r["rms_reduction_pct"] for r in rows] == ["", ""]

@@ -46,6 +46,7 @@ import pyarrow.parquet as pq
 
 import hoist_mj
 from hoist_mj import io_safe
+from hoist_mj.deprecation import renamed_keywords
 from hoist_mj.errors import OutputError, ParameterError
 from hoist_mj.progress import progress_bar
 from hoist_mj.studies.dataset import shards as sh
@@ -196,8 +197,9 @@ def check_disk(out: Path, spec: DatasetSpec, n_samples: int) -> None:
 
 
 # --------------------------------------------------------------------------- the build
+@renamed_keywords(progress="show_progress")
 def build_dataset(spec: DatasetSpec, out: str | Path, exec_spec: ExecutorSpec | None = None, *,
-                  resume: bool = False, force: bool = False, progress: bool = True,
+                  resume: bool = False, force: bool = False, show_progress: bool = True,
                   notify: Callable[[str], None] | None = None,
                   on_executor: Callable[[cf.Executor], None] | None = None,
                   pool: cf.Executor | None = None, max_pool_restarts: int = 2) -> DatasetResult:
@@ -209,7 +211,7 @@ def build_dataset(spec: DatasetSpec, out: str | Path, exec_spec: ExecutorSpec | 
     out : the output folder (created).
     exec_spec : where shards run (default: one local process per core).
     resume, force : what to do with a folder that already holds a dataset (module docstring).
-    progress : draw a progress bar on stderr (a terminal only).
+    show_progress : draw a progress bar on stderr (a terminal only).
     notify : called with one line per repaired shard (default: ignored).
     on_executor : called with the executor once it is up (tests use it).
     pool : an executor already running (used as is, not shut down; ``exec_spec`` then only labels it).
@@ -245,7 +247,7 @@ def build_dataset(spec: DatasetSpec, out: str | Path, exec_spec: ExecutorSpec | 
         try:
             with sh.ctrl_c_noted():
                 _run_shards(spec, out, plan, pending, exec_spec, fingerprint, code, result, facts,
-                            progress=progress, on_executor=on_executor, pool=pool,
+                            show_progress=show_progress, on_executor=on_executor, pool=pool,
                             max_pool_restarts=max_pool_restarts)
         except BaseException:
             with contextlib.suppress(Exception):
@@ -281,11 +283,11 @@ def _session(started: str, t0: float, result: DatasetResult, facts: list[dict]) 
             "engines": dict(Counter(f["engine"] for f in facts))}
 
 
-def _run_shards(spec, out, plan, pending, exec_spec, fingerprint, code, result, facts, *, progress, on_executor,
+def _run_shards(spec, out, plan, pending, exec_spec, fingerprint, code, result, facts, *, show_progress, on_executor,
                 pool, max_pool_restarts) -> None:
     n_shards = len(plan)
     tasks = {j: sh.ShardTask(spec, j, idx, fingerprint, code) for j, idx in pending}
-    bar = progress_bar(f"dataset ({exec_spec.describe()})", n_shards, n_shards - len(pending), enabled=progress,
+    bar = progress_bar(f"dataset ({exec_spec.describe()})", n_shards, n_shards - len(pending), enabled=show_progress,
                        unit="shard")
 
     def record(res: dict) -> None:

@@ -31,6 +31,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from hoist_mj.deprecation import renamed_keywords
 from hoist_mj.errors import ParameterError
 from hoist_mj.io_safe import write_json
 from hoist_mj.model.config_io import config_to_dict, parse_override_key
@@ -144,14 +145,15 @@ def default_value(config: Config, name: str) -> float:
     return float(getattr(obj, fld))
 
 
+@renamed_keywords(plant="plant_kind")
 def make_cases(config: Config, parameters: Sequence[str] | None = None, factors: Sequence[float] = FACTORS,
-               plant: str = "prototype") -> tuple[list[sweep.Case], dict[str, list[tuple[float, sweep.Case]]]]:
+               plant_kind: str = "prototype") -> tuple[list[sweep.Case], dict[str, list[tuple[float, sweep.Case]]]]:
     """The unique cases (the default run once) and, per parameter, ``[(value, case)]`` in factor order."""
     names = _check_parameters(parameters, config)
     spec = parameters_for(config)
     factors = _check_factors(factors)
     base = config_to_dict(config)
-    default_case = sweep.Case(base, (), CONTROLLER, plant)
+    default_case = sweep.Case(base, (), CONTROLLER, plant_kind)
     cases = [default_case]
     per: dict[str, list[tuple[float, sweep.Case]]] = {}
     for name in names:
@@ -162,7 +164,7 @@ def make_cases(config: Config, parameters: Sequence[str] | None = None, factors:
             if f == 1.0:
                 per[name].append((p0, default_case))
                 continue
-            c = sweep.Case(base, ((key, p0 * f),), CONTROLLER, plant)
+            c = sweep.Case(base, ((key, p0 * f),), CONTROLLER, plant_kind)
             cases.append(c)
             per[name].append((p0 * f, c))
     return cases, per
@@ -270,10 +272,11 @@ def tabulate(config: Config, per: dict[str, list[tuple[float, sweep.Case]]],
     return table, failures
 
 
+@renamed_keywords(plant="plant_kind", progress="show_progress")
 def run_sensitivity(config: Config, out: str | Path, *, parameters: Sequence[str] | None = None,
-                    factors: Sequence[float] = FACTORS, plant: str = "prototype",
+                    factors: Sequence[float] = FACTORS, plant_kind: str = "prototype",
                     spec: sweep.ExecutorSpec | None = None, resume: bool = False, retry_failed: bool = False,
-                    force: bool = False, progress: bool = True) -> SensitivityResult:
+                    force: bool = False, show_progress: bool = True) -> SensitivityResult:
     """Run the one-at-a-time study and write ``sensitivity.json``, ``sensitivity_summary.json`` and ``results.csv``.
 
     The Fig 8 analogues are drawn from the result by
@@ -285,22 +288,22 @@ def run_sensitivity(config: Config, out: str | Path, *, parameters: Sequence[str
     out : output folder.
     parameters : subset of ``PARAMETERS`` (default: all nine).
     factors : multiples of each default; must contain 1 and straddle it.
-    plant : ``"prototype"`` (the paper's choice) or ``"analytic"``.
-    spec, resume, retry_failed, force, progress : as :func:`hoist_mj.studies.sweep.run_sweep` (so a
+    plant_kind : ``"prototype"`` (the paper's choice) or ``"analytic"``.
+    spec, resume, retry_failed, force, show_progress : as :func:`hoist_mj.studies.sweep.run_sweep` (so a
         folder holding finished runs is refused unless ``resume`` or ``force``).
     """
     out = Path(out)
-    cases, per = make_cases(config, parameters, factors, plant)
+    cases, per = make_cases(config, parameters, factors, plant_kind)
     keys = [parameters_for(config)[n][0] for n in per]
-    manifest = {"study": "sensitivity", "plant": plant, "controller": CONTROLLER, "parameters": list(per),
+    manifest = {"study": "sensitivity", "plant": plant_kind, "controller": CONTROLLER, "parameters": list(per),
                 "factors": list(_check_factors(factors)), "base_config": config_to_dict(config)}
     res = sweep.run_sweep(cases, out, spec, resume=resume, retry_failed=retry_failed, force=force,
-                          progress=progress, grid_keys=keys, label="sensitivity", manifest=manifest)
+                          show_progress=show_progress, grid_keys=keys, label="sensitivity", manifest=manifest)
     table, failures = tabulate(config, per, {r["key"]: r for r in res.records})
     context = study_context(config, table)
     comparison = compare_with_paper(table, context)
     warnings = [{"case": dict(r["overrides"]), "warning": sweep.warning_text(r["warnings"])} for r in res.warned]
-    doc = {"parameters": table, "index": INDEX, "plant": plant, "controller": CONTROLLER, "failures": failures,
+    doc = {"parameters": table, "index": INDEX, "plant": plant_kind, "controller": CONTROLLER, "failures": failures,
            "warnings": warnings,
            "context": context, "peak_mechanism": peak_mechanism(context), "comparison": comparison,
            "fault_size": fault_size_note(config) or None, "config": config_to_dict(config)}

@@ -23,11 +23,13 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
+import warnings
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from hoist_mj.deprecation import renamed_keywords
 from hoist_mj.errors import ParameterError
 from hoist_mj.model.config_io import (
     check_override_key,
@@ -79,7 +81,7 @@ class Case:
     base: dict
     overrides: tuple
     controller: str
-    plant: str = "prototype"
+    plant_kind: str = "prototype"
     code: str = dataclasses.field(default_factory=code_version)
     #: ``((path, SHA-256), ...)`` of the files the case reads, taken when the case is made.
     files: tuple = dataclasses.field(default=None, compare=False)
@@ -92,9 +94,15 @@ class Case:
         return hash(self.key)
 
     @property
+    def plant(self) -> str:
+        """Deprecated name of :attr:`plant_kind` (``plant`` is a plant object elsewhere)."""
+        warnings.warn("Case.plant is deprecated, use Case.plant_kind", DeprecationWarning, stacklevel=2)
+        return self.plant_kind
+
+    @property
     def key(self) -> str:
         inputs = {"base": self.base, "overrides": sorted([k, v] for k, v in self.overrides),
-                  "controller": self.controller, "plant": self.plant, "record": RECORD_VERSION, "code": self.code}
+                  "controller": self.controller, "plant": self.plant_kind, "record": RECORD_VERSION, "code": self.code}
         return content_key(inputs, self.files)
 
     def label(self) -> str:
@@ -111,10 +119,11 @@ def field_names(kind: str) -> list[str]:
     return [f.name for f in dataclasses.fields(KINDS[kind]) if f.metadata.get("toml", True)]
 
 
+@renamed_keywords(plant="plant_kind")
 def make_cases(base: Config, grid: dict[str, Sequence], controllers: Sequence[str],
-               plant: str = "prototype") -> list[Case]:
+               plant_kind: str = "prototype") -> list[Case]:
     """The full product of ``grid`` (dotted key -> values, in order) and ``controllers``."""
-    check_plant(plant)
+    check_plant(plant_kind)
     if not controllers:
         raise ParameterError("controllers = [] is invalid: allowed a non-empty list of controller names")
     check_controllers(controllers)  # unknown or repeated names, before the grid's own checks
@@ -143,7 +152,7 @@ def make_cases(base: Config, grid: dict[str, Sequence], controllers: Sequence[st
     for combo in itertools.product(*(grid[k] for k in keys)):
         ov = tuple((k, normalise(k, v)) for k, v in zip(keys, combo, strict=True))
         for c in controllers:
-            cases.append(Case(base_dict, ov, c, plant))
+            cases.append(Case(base_dict, ov, c, plant_kind))
     keys_seen = [c.key for c in cases]
     if len(set(keys_seen)) != len(keys_seen):
         raise ParameterError("the grid has repeated values: each case must be unique (check the [grid] lists)")
@@ -193,10 +202,10 @@ def load_grid(path: str | Path) -> tuple[dict[str, list], list[str], str | None]
                 grid[dotted] = v
 
     flatten("", table)
-    plant = data.get("plant")
-    if plant is not None and plant not in PLANTS:
-        raise ParameterError(f"{path}: plant = {plant!r} is invalid: allowed one of {PLANTS}")
-    return grid, list(controllers), plant
+    plant_kind = data.get("plant")
+    if plant_kind is not None and plant_kind not in PLANTS:
+        raise ParameterError(f"{path}: plant = {plant_kind!r} is invalid: allowed one of {PLANTS}")
+    return grid, list(controllers), plant_kind
 
 
 def check_controllers(names: Iterable[str]) -> None:

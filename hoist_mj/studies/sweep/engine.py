@@ -37,6 +37,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from hoist_mj.deprecation import renamed_keywords
 from hoist_mj.errors import OutputError
 from hoist_mj.model.config_io import config_from_dict, with_overrides
 from hoist_mj.progress import advance, progress_bar
@@ -61,7 +62,7 @@ def run_case(case: Case) -> dict:
     """
     t0 = time.perf_counter()
     rec: dict[str, Any] = {"key": case.key, "overrides": [list(kv) for kv in case.overrides],
-                           "controller": case.controller, "plant": case.plant, "base": case.base,
+                           "controller": case.controller, "plant": case.plant_kind, "base": case.base,
                            "worker": f"{socket.gethostname()}:{os.getpid()}", "code": case.code}
     try:
         if code_version() != case.code:
@@ -71,7 +72,7 @@ def run_case(case: Case) -> dict:
         from hoist_mj.studies.metrics import summarize
 
         cfg = with_overrides(config_from_dict(case.base), dict(case.overrides))
-        res = loop.run(cfg, case.controller, plant_kind=case.plant)
+        res = loop.run(cfg, case.controller, plant_kind=case.plant_kind)
         metrics = summarize(res, cfg)
         events = res.meta.get("events")
         if isinstance(events, dict) and "contact_lost" in events:
@@ -87,7 +88,8 @@ def run_case(case: Case) -> dict:
 
 def _infra_failure(case: Case, exc: BaseException) -> dict:
     return {"key": case.key, "overrides": [list(kv) for kv in case.overrides], "controller": case.controller,
-            "plant": case.plant, "base": case.base, "worker": "", "code": case.code, "status": "failed", "metrics": {},
+            "plant": case.plant_kind, "base": case.base, "worker": "", "code": case.code, "status": "failed",
+            "metrics": {},
             "events": None, "warnings": [], "error": f"executor: {type(exc).__name__}: {exc}",
             "wall_time_s": float("nan")}
 
@@ -105,11 +107,11 @@ def baseline_reductions(cases: Sequence[Case], records: dict[str, dict]) -> dict
     for c in cases:
         r = records.get(c.key)
         if c.controller == BASELINE and r and r["status"] != "failed":
-            base_of[(c.plant, c.point())] = r["metrics"]
+            base_of[(c.plant_kind, c.point())] = r["metrics"]
     out = {}
     for c in cases:
         r = records.get(c.key)
-        b = base_of.get((c.plant, c.point()))
+        b = base_of.get((c.plant_kind, c.point()))
         if r and r["status"] != "failed" and b is not None:
             out[c.key] = reductions(r["metrics"], b)
     return out
@@ -143,8 +145,9 @@ def _case_summary(rec: dict) -> dict:
     return {"key": rec["key"], "case": dict(rec["overrides"]), "controller": rec["controller"]}
 
 
+@renamed_keywords(progress="show_progress")
 def run_sweep(cases: Sequence[Case], out: str | Path, spec: ExecutorSpec | None = None, *,
-              resume: bool = False, retry_failed: bool = False, force: bool = False, progress: bool = True,
+              resume: bool = False, retry_failed: bool = False, force: bool = False, show_progress: bool = True,
               grid_keys: Sequence[str] | None = None, label: str = "sweep", max_pool_restarts: int = 2,
               on_executor: Callable[[cf.Executor], None] | None = None,
               pool: cf.Executor | None = None, manifest: dict | None = None) -> SweepResult:
@@ -159,7 +162,7 @@ def run_sweep(cases: Sequence[Case], out: str | Path, spec: ExecutorSpec | None 
     retry_failed : with ``resume``, run the failed ones again.
     force : delete the case records in ``out`` (with ``resume``: only those of
         other cases) instead of refusing to run over them.
-    progress : draw the progress bar on stderr (when it is a terminal).
+    show_progress : draw the progress bar on stderr (when it is a terminal).
     grid_keys : override keys that get a CSV column (default: those of the first case).
     max_pool_restarts : a process pool whose worker died (``BrokenProcessPool``)
         is restarted this many times for the cases it lost; after that they
@@ -194,13 +197,13 @@ def run_sweep(cases: Sequence[Case], out: str | Path, spec: ExecutorSpec | None 
         records = folder.claim(out, {c.key for c in cases}, resume=resume, force=force)
         if retry_failed:
             records = {k: r for k, r in records.items() if r["status"] != "failed"}
-        return _run(cases, out, spec, records, header, grid_keys, progress=progress, label=label,
+        return _run(cases, out, spec, records, header, grid_keys, show_progress=show_progress, label=label,
                     max_pool_restarts=max_pool_restarts, on_executor=on_executor, pool=pool,
                     manifest=dict(manifest or {}))
 
 
 def _run(cases: list[Case], out: Path, spec: ExecutorSpec, records: dict[str, dict], header: list[str],
-         grid_keys: list[str], *, progress: bool, label: str, max_pool_restarts: int,
+         grid_keys: list[str], *, show_progress: bool, label: str, max_pool_restarts: int,
          on_executor: Callable[[cf.Executor], None] | None, pool: cf.Executor | None,
          manifest: dict) -> SweepResult:
     skipped = [c.key for c in cases if c.key in records]
@@ -211,7 +214,7 @@ def _run(cases: list[Case], out: Path, spec: ExecutorSpec, records: dict[str, di
     store.write_json(json_path, {**manifest, "status": "running"})
     # Start the streaming table from the records on disk: a row whose record never landed disappears here.
     store.write_csv(csv_path, header, (store.csv_row(records[c.key], grid_keys) for c in cases if c.key in records))
-    bar = progress_bar(f"{label} ({spec.describe()})", len(cases), len(skipped), enabled=progress)
+    bar = progress_bar(f"{label} ({spec.describe()})", len(cases), len(skipped), enabled=show_progress)
     executed: list[str] = []
     t0 = time.perf_counter()
     table = store.RowAppender(csv_path)
