@@ -38,6 +38,7 @@ def board(tmp_path_factory):
     return out, f
 
 
+@pytest.mark.slow
 def test_heldout_numbers_reproduce_from_the_tuned_parameters(board):
     out, f = board
     lb = json.loads((out / "o" / "ideal" / "leaderboard.json").read_text())
@@ -56,6 +57,7 @@ def test_heldout_numbers_reproduce_from_the_tuned_parameters(board):
             assert h["peak"] == pytest.approx(peak, rel=1e-9) and h["plant"] == "analytic"
 
 
+@pytest.mark.slow
 def test_tuning_starts_from_the_defaults_and_never_loses_to_them(board):
     out, _ = board
     lb = json.loads((out / "o" / "ideal" / "leaderboard.json").read_text())
@@ -67,6 +69,7 @@ def test_tuning_starts_from_the_defaults_and_never_loses_to_them(board):
     assert lb["controllers"]["none"]["heldout_mean"] == pytest.approx(1.0)  # the normalisation itself
 
 
+@pytest.mark.slow
 def test_realistic_leaderboard_runs_with_lag_and_sensors(board):
     out, _ = board
     ideal = json.loads((out / "o" / "ideal" / "leaderboard.json").read_text())
@@ -79,6 +82,7 @@ def test_realistic_leaderboard_runs_with_lag_and_sensors(board):
             assert (out / "o" / label / name).stat().st_size > 500
 
 
+@pytest.mark.slow
 def test_a_rerun_reuses_every_finished_run(board, capsys):
     out, f = board
     capsys.readouterr()

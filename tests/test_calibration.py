@@ -31,6 +31,7 @@ def configs():
     return [a, b]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("controller", ["none", "fuzzy_skyhook", "pid", "clipped_optimal", "active_skyhook"])
 def test_batch_equals_the_reference_loop(configs, controller):
     # Each member runs on the compiled engine's own parts, as cosim.run does on the analytic

@@ -17,6 +17,7 @@ def _run(*args):
     return subprocess.run([sys.executable, "-m", "hoist_mj.cli", *args], capture_output=True, text=True)
 
 
+@pytest.mark.slow
 def test_bad_config_gives_one_line_and_exit_2(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text("[hoist]\nm = -5\n")
@@ -39,6 +40,7 @@ def test_analytic_json_and_files(tmp_path, capsys):
     assert (tmp_path / "fig04_acceleration.png").stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_damper_command_reports_inverse_error(tmp_path, capsys):
     assert main(["damper", "--out", str(tmp_path), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
@@ -55,6 +57,7 @@ def test_parser_lists_subcommands():
         assert name in text
 
 
+@pytest.mark.slow
 def test_unknown_controller_and_missing_grid_give_one_line(tmp_path):
     r = _run("simulate", "--controller", "magic", "--out", str(tmp_path))
     assert r.returncode == 2 and "unknown controller 'magic'" in r.stderr
@@ -106,6 +109,7 @@ def _one_line(r, *needles):
         assert n in r.stderr, r.stderr
 
 
+@pytest.mark.slow
 def test_config_is_utf8_with_a_bom_whatever_the_locale(tmp_path):
     cfg = tmp_path / "bom.toml"
     cfg.write_bytes("\ufeff# m in kg, \u00b5 in a comment\n[hoist]\nm = 9000.0\n".encode())
@@ -116,6 +120,7 @@ def test_config_is_utf8_with_a_bom_whatever_the_locale(tmp_path):
     assert json.loads(r.stdout)["modes"][0]["frequency_hz"] > 0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("content, needles", [
     (b"[hoist]\nm = 1\xff\n", ["not UTF-8"]),
     (b'[fault]\nheight = "0.02"\n', ["Step.height = '0.02' m is invalid: allowed a finite number"]),
@@ -130,11 +135,13 @@ def test_config_errors_name_the_file(tmp_path, content, needles):
     assert "any finite number" not in r.stderr
 
 
+@pytest.mark.slow
 def test_config_folder_is_a_folder_not_a_missing_file(tmp_path):
     _one_line(_run("analytic", "--config", str(tmp_path), "--out", str(tmp_path / "o")), "is a folder")
     _one_line(_run("analytic", "--config", "", "--out", str(tmp_path / "o")), "empty path")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("args, needles", [
     (["damper", "--seed", "-1"], ["--seed -1", ">= 0"]),
     (["simulate", "--controller", ""], ["--controller ''", "allowed one of"]),
@@ -159,6 +166,7 @@ def test_out_is_checked_before_the_run(tmp_path, out, needles):
     assert list(tmp_path.iterdir()) == [tmp_path / "FILE"]
 
 
+@pytest.mark.slow
 def test_rerun_folder_is_refused_before_the_run(tmp_path):
     out = tmp_path / "o"
     _one_line(_run("simulate", "--plant", "analytic", "--out", str(out), "--rerun", str(tmp_path)),
@@ -184,6 +192,7 @@ def test_results_are_written_before_the_recording(tmp_path, monkeypatch, capsys)
         assert (tmp_path / "o" / f).is_file()
 
 
+@pytest.mark.slow
 def test_view_refuses_what_is_not_a_recording(tmp_path):
     empty = tmp_path / "empty.rrd"
     empty.write_bytes(b"")
@@ -198,6 +207,7 @@ def test_export_model_refuses_a_folder_in_one_line(tmp_path):
     _one_line(_run("export-model", "--out", str(tmp_path)), "is a folder")
 
 
+@pytest.mark.slow
 def test_metrics_json_is_strict(tmp_path):
     cfg = tmp_path / "short.toml"
     # The one-row plant, too short to settle: settling_time is undefined (NaN).
@@ -230,6 +240,7 @@ def test_render_with_an_unknown_gl_backend_is_one_line(tmp_path):
     _one_line(_render(tmp_path, "bogus"), "MUJOCO_GL='bogus'", "allowed egl")
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(ctypes.util.find_library("OSMesa") is not None, reason="OSMesa is installed here")
 def test_render_with_osmesa_missing_is_one_line(tmp_path):
     _one_line(_render(tmp_path, "osmesa"), "MUJOCO_GL='osmesa'", "OSMesa")
@@ -241,6 +252,7 @@ def test_render_with_glx_and_no_display_is_one_line(tmp_path):
     assert not (tmp_path / "a.gif").exists()
 
 
+@pytest.mark.slow
 def test_commands_that_do_not_render_ignore_a_broken_gl_backend(tmp_path):
     env = {**os.environ, "MUJOCO_GL": "bogus"}
     cfg = tmp_path / "short.toml"
@@ -250,6 +262,7 @@ def test_commands_that_do_not_render_ignore_a_broken_gl_backend(tmp_path):
     assert r.returncode == 0, r.stderr
 
 
+@pytest.mark.slow
 def test_a_run_too_short_for_the_metrics_is_refused_before_it_runs(tmp_path):
     cfg = tmp_path / "short.toml"
     cfg.write_text("[scenario]\nduration = 1.0\n")
@@ -274,6 +287,7 @@ def _warnings_on_stderr(r, command):
     return lines
 
 
+@pytest.mark.slow
 def test_simulate_warns_of_contact_loss_and_strict_exits_3(tmp_path, lifting_step):
     r = _run("simulate", "--controller", "none", "--config", str(lifting_step), "--out", str(tmp_path), "--json")
     assert r.returncode == 0, r.stderr
@@ -287,6 +301,7 @@ def test_simulate_warns_of_contact_loss_and_strict_exits_3(tmp_path, lifting_ste
     assert strict.returncode == 3 and _warnings_on_stderr(strict, "simulate") == lines
 
 
+@pytest.mark.slow
 def test_compare_marks_the_run_in_its_table_and_summary(tmp_path, lifting_step):
     r = _run("compare", "--controllers", "none", "--config", str(lifting_step), "--out", str(tmp_path), "--strict")
     assert r.returncode == 3, r.stderr
@@ -297,6 +312,7 @@ def test_compare_marks_the_run_in_its_table_and_summary(tmp_path, lifting_step):
     assert summary["controllers"]["none"]["warnings"] and summary["warnings"][0].startswith("none: contact lost")
 
 
+@pytest.mark.slow
 def test_a_clean_run_prints_no_warning_and_strict_exits_0(tmp_path):
     cfg = tmp_path / "short.toml"
     cfg.write_text("[scenario]\nduration = 2.0\n")
@@ -307,6 +323,7 @@ def test_a_clean_run_prints_no_warning_and_strict_exits_0(tmp_path):
     assert json.loads((tmp_path / "summary.json").read_text())["warnings"] == []
 
 
+@pytest.mark.slow
 def test_validate_warns_per_model_and_writes_the_warnings(tmp_path, lifting_step):
     r = _run("validate", "--config", str(lifting_step), "--out", str(tmp_path), "--strict")
     lines = _warnings_on_stderr(r, "validate")
@@ -335,6 +352,7 @@ def test_validate_strict_exits_3_when_it_passes_with_warnings(tmp_path, monkeypa
     assert "warning: prototype: contact lost: shoe 3" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command", ["sweep", "sensitivity", "figures", "validate", "damper"])
 def test_every_folder_output_is_checked_before_anything(tmp_path, command):
     blocker = tmp_path / "afile"
@@ -345,6 +363,7 @@ def test_every_folder_output_is_checked_before_anything(tmp_path, command):
     _one_line(_run(command, *extra, "--out", ""), "--out '' is empty")
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="needs Linux /proc (a folder nobody can write into)")
 def test_an_unwritable_out_is_reported_before_the_run(tmp_path):
     t0 = time.perf_counter()

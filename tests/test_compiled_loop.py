@@ -48,6 +48,7 @@ def both(config, plant, make, **kw):
             cosim.run(config, make(), plant, engine="python", **kw))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["prototype", "analytic"])
 @pytest.mark.parametrize("name", controllers.NAMES)
 def test_compiled_engine_equals_python_for_every_builtin_controller(config, plants, kind, name):

@@ -313,6 +313,7 @@ def _brute_force_mamdani(v, vr, n_grid=200_001):
     return result
 
 
+@pytest.mark.slow
 def test_fuzzy_fast_matches_brute_force(unit_fuzzy):
     # A 200,001-point trapezoid centroid misses kinks between grid points by
     # O(step^2) ~ 1e-10 A; 1e-8 A leaves room for that and nothing more.
@@ -339,6 +340,7 @@ def skfuzzy_points():
     return ctrl, v, vr, ctrl.current_skfuzzy(v, vr)
 
 
+@pytest.mark.slow
 def test_fuzzy_fast_matches_skfuzzy(skfuzzy_points):
     # The issue asks for 1e-3 A.  We hold it to 1e-4 A: scikit-fuzzy's only
     # approximation here (all vertices on its grid, cut points added) is missing
@@ -352,6 +354,7 @@ def test_fuzzy_fast_matches_skfuzzy(skfuzzy_points):
     assert np.max(np.abs(fast - reference)) < 1e-4
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("v_set, vr_set, out_set", TABLE4_CELLS[:5])
 def test_fuzzy_skfuzzy_single_rule(unit_fuzzy, v_set, vr_set, out_set):
     # scikit-fuzzy on the same corner cases: a full triangle with vertices on

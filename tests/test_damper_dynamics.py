@@ -67,6 +67,7 @@ def test_mixed_directions_per_damper():
     np.testing.assert_allclose(lag.state, [1.0 + (y - 1.0) * a_up, y * a_dn, 1.0 - a_up, 0.0], rtol=1e-13)
 
 
+@pytest.mark.slow
 def test_random_commands_match_a_fine_integration():
     # Second integrator: classical RK4 with 200 substeps per period on the
     # piecewise ODE (direction chosen per stage, so a crossing would show),

@@ -89,6 +89,7 @@ def test_sample_i_depends_on_seed_and_i_only(default_spec):
     assert draw_sample(default_spec, 7).params != draw_sample(default_spec.with_overrides(seed=1), 7).params
 
 
+@pytest.mark.slow
 def test_split_shares_follow_the_spec(default_spec):
     n = 1000
     splits = [draw_sample(default_spec, i).split for i in range(n)]
@@ -117,6 +118,7 @@ def test_draws_stay_in_their_ranges_and_every_roller_passes_every_fault_inside_t
             assert b0 - a1 >= v["faults.spacing"] - 1e-9, (i, spans)
 
 
+@pytest.mark.slow
 def test_shift_samples_are_drawn_outside_the_in_range_ones(default_spec):
     draws = [draw_sample(default_spec, i) for i in range(300)]
     shifted = [d for d in draws if d.split == "shift"]
@@ -210,6 +212,7 @@ def test_the_card_and_manifest_say_what_the_folder_holds(small):
     assert 'load_dataset("parquet", data_dir=' in card
 
 
+@pytest.mark.slow
 def test_one_worker_and_four_give_the_same_bytes(small, tmp_path):
     spec, out, _ = small
     spec1 = spec.with_overrides()
@@ -249,6 +252,7 @@ def test_the_command_writes_the_folder_and_prints_what_it_did(small, tmp_path, c
 _KILLABLE = SMALL_SPEC.replace("n = 4", "n = 8").replace("shard_size = 2", "shard_size = 1")
 
 
+@pytest.mark.slow
 def test_a_killed_build_resumes_to_the_uninterrupted_dataset(tmp_path):
     spec_file = write_spec(tmp_path, _KILLABLE)
     cut = tmp_path / "cut"
@@ -290,6 +294,7 @@ def test_hugging_face_datasets_loads_the_samples_and_labels_as_documented(small,
     assert datasets.load_dataset(str(out), split="train", cache_dir=str(tmp_path / "cache")).num_rows == spec.n
 
 
+@pytest.mark.slow
 def test_a_dask_local_cluster_gives_the_same_bytes(small, tmp_path):
     pytest.importorskip("distributed")
     spec, out, _ = small

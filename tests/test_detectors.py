@@ -154,6 +154,7 @@ def _oracle(folder):
     return detect
 
 
+@pytest.mark.slow
 def test_a_registered_toy_detector_joins_the_leaderboard_with_the_scores_it_earns(data):
     register("oracle", _oracle(data))
     register("silent", lambda record: [])
@@ -174,6 +175,7 @@ def test_a_registered_toy_detector_joins_the_leaderboard_with_the_scores_it_earn
     assert "`oracle` | 1.000 | 1.000 | 1.000" in text
 
 
+@pytest.mark.slow
 def test_the_built_in_detectors_fit_and_score_reproducibly(data):
     a = run_detectors(data, splits=("test",))
     b = run_detectors(data, splits=("test",))
@@ -183,6 +185,7 @@ def test_the_built_in_detectors_fit_and_score_reproducibly(data):
         assert sa["true_faults"] == sum(len(lab) for _, lab in records(data, ["test"]))
 
 
+@pytest.mark.slow
 def test_the_command_writes_the_boards_and_figures_with_a_users_detector(data, tmp_path, capsys):
     mine = tmp_path / "mine.py"
     mine.write_text("def detect(record):\n    return [{'kind': 'step', 'side': 'A', 'position': "

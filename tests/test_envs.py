@@ -63,6 +63,7 @@ def drive(env, law, scenario: str, seed: int | None = None):
             return {k: np.array(v) for k, v in rows.items()}, info, term, trunc
 
 
+@pytest.mark.slow
 def test_registered_on_import_and_made_by_id():
     assert ENV_ID in gymnasium.registry and hoist_mj.envs.ENV_ID == "hoist_mj/SemiActive-v0"
     # A fresh interpreter: Gymnasium imports the module named before the colon, which registers the env.
@@ -104,6 +105,7 @@ def test_a_vector_env_of_two_runs(scen, mode):
         envs.close()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["fuzzy_skyhook", "pid"])
 @pytest.mark.parametrize("hardware", ["ideal", "realistic"])
 def test_a_laws_actions_reproduce_its_cosim_run(scen, name, hardware):
@@ -133,6 +135,7 @@ def test_a_laws_actions_reproduce_its_cosim_run(scen, name, hardware):
         assert not np.array_equal(obs[:, 6:10], res["container_v_at_shoe"] - res["shoe_v"])
 
 
+@pytest.mark.slow
 def test_the_return_is_minus_the_benchmarks_score(scen):
     """Summed over an episode, the per-tick reward is minus the run's benchmark score (computed independently by
     the benchmark from a cosim.run of the law and of no control)."""
@@ -149,6 +152,7 @@ def test_the_return_is_minus_the_benchmarks_score(scen):
         assert np.all(rows["reward"][:first] == 0.0) and np.all(rows["reward"][first:] <= 0.0)
 
 
+@pytest.mark.slow
 def test_the_penalties_sum_to_the_runs_chatter_and_energy(scen):
     from hoist_mj.studies.metrics import summarize
 
@@ -250,6 +254,7 @@ def test_the_observation_is_the_compiled_laws_layout():
         assert names[offset] == field
 
 
+@pytest.mark.slow
 def test_rgb_array_rendering_uses_the_renderer(scen):
     """Offscreen, in a subprocess: MuJoCo picks its OpenGL backend when first imported."""
     code = (f"import gymnasium, hoist_mj.envs, numpy as np\n"

@@ -55,6 +55,7 @@ def test_tyre_energy_from_the_kinematics_matches_the_roller_spring():
     np.testing.assert_allclose(e, by_force, rtol=1e-9)
 
 
+@pytest.mark.slow
 def test_a_controller_pumping_energy_is_a_runaway_with_its_time():
     """Negative damping (a force against the passive damper's sign, 2.5 x c_s) on the linear model grows without
     bound: the flag is raised where the energy crosses the line, and the warning says when."""

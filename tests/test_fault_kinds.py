@@ -15,7 +15,7 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "faults"
 MEETS = ["step", "bump", "bend", "ramp", "random", "profile", "multi_trapezoid"]
 
 
-@pytest.mark.parametrize("name", MEETS)
+@pytest.mark.parametrize("name", [n if n == "step" else pytest.param(n, marks=pytest.mark.slow) for n in MEETS])
 def test_prototype_meets_the_validation_targets_on_every_kind(name):
     """The targets of ``validate`` (NRMSE 2 % / 5 %, frequency 1 %, first-impact peak 10 %) on each
     shipped example, the multi-fault trapezoid cycle included."""
@@ -24,6 +24,7 @@ def test_prototype_meets_the_validation_targets_on_every_kind(name):
     assert not report["warnings"]
 
 
+@pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="a 40 mm open joint: the roller's rim is thrown across a 4 ms dip with a "
                    "kink at its bottom, which the linear model (no rim mass) cannot follow; measured NRMSE "
                    "10.9 % / 16.0 % (models/VALIDATION.md)")
@@ -53,6 +54,7 @@ def test_window_equals_the_fixed_build_of_a_piecewise_flat_face(monkeypatch):
     np.testing.assert_allclose(window["roller_force"], fixed["roller_force"], atol=1e-6)
 
 
+@pytest.mark.slow
 def test_curved_face_converges_with_the_control_period_without_rim_bounces():
     """A 5 m, 8 mm bend at 9 m/s: the window rebuilds its boxes every control tick, so the run converges
     as the tick shrinks; at 1 ms the acceleration RMS is within 0.1 % of the run at 0.5 ms (measured
@@ -68,6 +70,7 @@ def test_curved_face_converges_with_the_control_period_without_rim_bounces():
     assert rms[0.001] == pytest.approx(rms[0.0005], rel=1e-3)
 
 
+@pytest.mark.slow
 def test_trapezoid_drive_tracks_the_cycle_from_rest():
     """The hoist drive follows the position-time law both models use to within 1 mm."""
     cfg = load_config(EXAMPLES / "multi_trapezoid.toml")
@@ -84,6 +87,7 @@ def test_trapezoid_drive_tracks_the_cycle_from_rest():
     assert err < 1e-3
 
 
+@pytest.mark.slow
 def test_random_guide_runs_are_deterministic_on_both_models():
     cfg = with_overrides(load_config(EXAMPLES / "random.toml"), {"scenario.duration": 3.0})
     a1, a2 = analytic.simulate(cfg), analytic.simulate(cfg)

@@ -58,6 +58,7 @@ def test_grid_envelope_matches_the_closed_form(fault):
     np.testing.assert_allclose(grid.envelope(z)[0], exact.envelope(z)[0], atol=2e-6)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fault", [Bump(height=0.01, length=0.5), Bump(height=-0.01, length=0.3),
                                    Bend(amplitude=0.008, length=2.0), Ramp(height=0.01, length=0.4)])
 def test_envelope_of_smooth_kinds_against_brute_force(fault):
@@ -78,6 +79,7 @@ def test_faults_on_one_guide_add_and_a_lone_step_is_bit_for_bit_the_old_arc():
     np.testing.assert_allclose(both.envelope(z)[0], alone - 0.0, atol=2e-6)  # 0.6 m apart: no roller touches both
 
 
+@pytest.mark.slow
 def test_random_irregularity_is_reproducible_band_limited_and_has_its_rms():
     f = RandomIrregularity(rms=0.002, wavelength_min=0.5, wavelength_max=10.0, seed=5, start=10.0, end=1010.0)
     z = np.arange(200.0, 800.0, 0.01)  # away from the fades

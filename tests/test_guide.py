@@ -9,6 +9,7 @@ from hoist_mj.model.guide import envelope_extent, first_contact_time, passage_ti
 from hoist_mj.params import GuideFault, default_config, with_overrides
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("h", [0.02, -0.02, 0.005])
 def test_roller_centre_stays_radius_away_from_the_face(h):
     """Closed-form arc against brute force: distance from the roller centre to the

@@ -17,7 +17,7 @@ from hoist_mj import cosim
 from hoist_mj.model import mr_damper
 from hoist_mj.model.damper_dynamics import DamperDynamicsParams, DamperLag
 from hoist_mj.model.sensors import SensorParams, Sensors
-from hoist_mj.params import default_config
+from hoist_mj.params import default_config, with_overrides
 from hoist_mj.sim.plant import record_run
 
 
@@ -39,9 +39,12 @@ def composed_run(config, name, lag_params, sensor_params):
     return record_run(plant, config, forces_for), np.array(currents)
 
 
-@pytest.mark.parametrize("name", ["skyhook", "clipped_optimal"])
-def test_ideal_lag_and_sensors_reproduce_the_loop_bit_for_bit(name):
-    config = default_config()
+@pytest.mark.parametrize("name, duration", [pytest.param("skyhook", None, marks=pytest.mark.slow),
+                                            pytest.param("clipped_optimal", None, marks=pytest.mark.slow),
+                                            ("skyhook", 2.5)])  # the quick lane's: past the step (1.38 s)
+def test_ideal_lag_and_sensors_reproduce_the_loop_bit_for_bit(name, duration):
+    config = default_config() if duration is None else with_overrides(default_config(),
+                                                                       {"scenario.duration": duration})
     rec, cur = composed_run(config, name, DamperDynamicsParams(), SensorParams())
     # The Python engine: the compiled one is held to it separately (tests/test_compiled_loop.py, 1e-9).
     ref = cosim.run(config, name, plant_kind="analytic", engine="python")
@@ -50,6 +53,7 @@ def test_ideal_lag_and_sensors_reproduce_the_loop_bit_for_bit(name):
     np.testing.assert_array_equal(cur, ref["current"])
 
 
+@pytest.mark.slow
 def test_realistic_settings_change_the_run():
     # The other side of the coin: the realistic presets are not a no-op.
     config = default_config()
@@ -65,8 +69,6 @@ def test_realistic_settings_change_the_run():
 
 
 def _realistic_config():
-    from hoist_mj.params import with_overrides
-
     lag, sens = DamperDynamicsParams.realistic(), SensorParams.realistic(seed=3)
     over = {f"damper.{k}": getattr(lag, k) for k in ("time_constant_up", "time_constant_down")}
     over.update({f"sensors.{k}": getattr(sens, k) for k in ("acc_noise", "acc_bias", "stroke_noise", "seed",
@@ -74,6 +76,7 @@ def _realistic_config():
     return with_overrides(default_config(), over), lag, sens
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["skyhook", "fuzzy_skyhook", "pid"])
 def test_the_loop_applies_the_configs_damper_lag_and_sensors_as_composed_by_hand(name):
     # [damper] and [sensors] in the config put the same lag and sensor chain in cosim.run as

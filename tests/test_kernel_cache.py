@@ -64,6 +64,7 @@ print(json.dumps({f.__name__: sum(f.stats.cache_hits.values()) for f in fns}))
 """
 
 
+@pytest.mark.slow
 def test_a_new_process_loads_every_kernel_from_the_cache():
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
     runs = [subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True, env=env, cwd=ROOT,

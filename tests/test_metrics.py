@@ -76,6 +76,7 @@ def test_same_controller_on_both_plants_gives_the_same_metrics():
             assert p[key] == pytest.approx(a[key], rel=tol), (name, kwargs, key)
 
 
+@pytest.mark.slow
 def test_compare_writes_summary_and_figures(tmp_path):
     from hoist_mj.views.compare_figures import write_figures
 

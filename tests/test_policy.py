@@ -146,6 +146,7 @@ def test_the_shipped_file_follows_the_hardware():
     assert controllers.tuning_space("policy") == {}  # the benchmark runs it with nothing to tune
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("label", ["ideal", "realistic"])
 def test_the_shipped_policies_reproduce_their_leaderboard_rows(label):
     """Every held-out number of the policy's leaderboard row (recorded by scripts/policy_rows.py from the

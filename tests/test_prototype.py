@@ -45,6 +45,7 @@ def test_model_compiles_and_everything_is_named(cfg, scene):
     assert model.key("rest").id == 0
 
 
+@pytest.mark.slow
 def test_default_run_is_clean_and_deterministic(cfg):
     a = prototype.simulate(cfg)
     b = prototype.simulate(cfg)
@@ -155,6 +156,7 @@ def test_dampers_are_equal_and_opposite_pairs(cfg):
     assert p.read().deflection[0] < 0
 
 
+@pytest.mark.slow
 def test_generic_plant_loop_matches_fast_path(cfg, short_runs):
     c, _, fast = short_runs
     slow = prototype.simulate(c, damper_forces=lambda r: np.zeros(4))
@@ -214,6 +216,7 @@ USER_SCENARIOS = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(USER_SCENARIOS))
 def test_validation_targets_user_scenarios(cfg, name):
     c = with_overrides(cfg, {**SHORT, **USER_SCENARIOS[name]})
@@ -221,6 +224,7 @@ def test_validation_targets_user_scenarios(cfg, name):
     _check_targets(report)
 
 
+@pytest.mark.slow
 def test_run_validation_writes_outputs(tmp_path, cfg):
     from hoist_mj.views.validation_figures import write_figures
 

@@ -5,9 +5,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 README = Path(__file__).resolve().parents[1] / "README.md"
 
 
+@pytest.mark.slow
 def test_readme_controller_example_runs_as_written(tmp_path):
     text = README.read_text()
     block = text.split("<!-- readme-controller-example -->", 1)[1]
@@ -19,6 +22,7 @@ def test_readme_controller_example_runs_as_written(tmp_path):
     assert (tmp_path / "out" / "groundhook.npz").is_file()
 
 
+@pytest.mark.slow
 def test_readme_environment_example_runs_as_written():
     """From the repository root, as the README's commands leave a user (the scenario path is relative)."""
     block = README.read_text().split("<!-- readme-env-example -->", 1)[1]

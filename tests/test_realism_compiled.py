@@ -66,6 +66,7 @@ def both(config, plant, make, **kw):
             cosim.run(config, make(), plant, engine="python", **kw))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["prototype", "analytic"])
 @pytest.mark.parametrize("name", ["fuzzy_skyhook", "pid"])
 @pytest.mark.parametrize("option", OPTIONS)

@@ -103,6 +103,7 @@ def test_scene_model_steps_without_warnings():
     np.testing.assert_array_equal(res["x_c"], bare["x_c"])
 
 
+@pytest.mark.slow
 def test_render_follows_a_curved_face(tmp_path):
     """A bump's guide is a window of boxes placed for each frame's height (GuideWindow.place without a
     tick): the render runs through it (it raised TypeError once) and draws the bump's frames."""

@@ -26,6 +26,7 @@ def study(tmp_path_factory):
     return out, res
 
 
+@pytest.mark.slow
 def test_json_has_every_parameter_in_si_units(study):
     out, _ = study
     data = json.loads((out / "sensitivity.json").read_text())
@@ -42,6 +43,7 @@ def test_json_has_every_parameter_in_si_units(study):
     assert len(peaks_at_default) == 1
 
 
+@pytest.mark.slow
 def test_heavier_container_lowers_the_impact_peak(study):
     _, res = study
     pk = res.table["m"]["impact_peak"]
@@ -50,12 +52,14 @@ def test_heavier_container_lowers_the_impact_peak(study):
     assert res.comparison[0]["agree"] is True
 
 
+@pytest.mark.slow
 def test_a_higher_step_raises_the_impact_peak(study):
     _, res = study
     pk = res.table["step_height"]["impact_peak"]
     assert pk[0] < pk[1] < pk[2]
 
 
+@pytest.mark.slow
 def test_elasticity_is_the_log_slope_across_the_default(study):
     _, res = study
     e = res.table["k_r"]
@@ -63,6 +67,7 @@ def test_elasticity_is_the_log_slope_across_the_default(study):
     assert e["elasticity"] == pytest.approx(want, rel=1e-12)
 
 
+@pytest.mark.slow
 def test_peaks_equal_the_sweep_records(study):
     out, res = study
     rows = sweep.read_results(out / "results.csv")
@@ -70,6 +75,7 @@ def test_peaks_equal_the_sweep_records(study):
     assert by_m[repr(5000.0)] == res.table["m"]["impact_peak"][0]
 
 
+@pytest.mark.slow
 def test_comparison_names_every_finding_with_numbers(study):
     _, res = study
     assert [c["finding"] for c in res.comparison] == list(sensitivity.PAPER_FINDINGS)
@@ -78,6 +84,7 @@ def test_comparison_names_every_finding_with_numbers(study):
     assert all(c["agree"] in (True, False, "partly") for c in res.comparison)
 
 
+@pytest.mark.slow
 def test_comparison_is_a_pure_function_of_the_saved_table(study):
     out, res = study
     doc = json.loads((out / "sensitivity_summary.json").read_text())
@@ -98,6 +105,7 @@ def test_comparison_is_a_pure_function_of_the_saved_table(study):
     assert "Hz shoe mode" not in text and "see what makes the peak" in text
 
 
+@pytest.mark.slow
 def test_figures_drawn_from_the_result(study, tmp_path):
     from hoist_mj.views.sensitivity_figures import write_figures
 
@@ -153,6 +161,7 @@ def test_command_on_the_analytic_plant_prints_table_and_comparison(tmp_path, cap
     assert data["J"]["trend"] == "flat"
 
 
+@pytest.mark.slow
 def test_a_second_run_into_the_same_folder_is_refused_unless_resumed(tmp_path, capsys):
     p = argparse.ArgumentParser()
     p.add_argument("--config")

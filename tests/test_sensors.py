@@ -50,6 +50,7 @@ def run_static(params, n, acc=0.0, v=ZERO, defl=ZERO):
             np.array([o.deflection for o in out]), np.array([o.deflection_rate for o in out]))
 
 
+@pytest.mark.slow
 def test_accelerometer_noise_and_bias_statistics():
     # N = 100 000 samples: mean within 5 sigma/sqrt(N) of the bias, sample RMS
     # about the mean within 5/sqrt(2N) (relative) of sigma.
@@ -63,6 +64,7 @@ def test_accelerometer_noise_and_bias_statistics():
     assert abs(np.dot(e[1:], e[:-1]) / np.dot(e, e)) < 5 / math.sqrt(n)
 
 
+@pytest.mark.slow
 def test_stroke_noise_statistics_true_velocities_pass_through():
     sigma, n = 2e-5, 100_000
     defl = np.array([0.001, -0.002, 0.003, 0.0])
@@ -77,6 +79,7 @@ def test_stroke_noise_statistics_true_velocities_pass_through():
     np.testing.assert_array_equal(dr, 0.0)
 
 
+@pytest.mark.slow
 def test_deterministic_by_seed_and_reset():
     p = SensorParams(acc_noise=0.02, stroke_noise=1e-5, seed=11, velocities="estimated")
     a, b = Sensors(p, T), Sensors(p, T)
@@ -180,6 +183,7 @@ def rms_standard_error(h, n):
     return math.sqrt(np.sum(rho * rho) / (2 * n))
 
 
+@pytest.mark.slow
 def test_velocity_noise_variance_matches_the_filter():
     # White accelerometer noise sigma through V_k = α V_(k-1) + g a_k has
     # stationary variance g² σ² / (1 - α²); tolerance 5 standard errors of the
@@ -195,6 +199,7 @@ def test_velocity_noise_variance_matches_the_filter():
     assert np.all(np.abs(rms / expected - 1) < tol)
 
 
+@pytest.mark.slow
 def test_stroke_rate_noise_variance_matches_the_filter():
     # Stroke noise sigma differentiated and low-passed: the impulse response of
     # ((1-β)/T)(1 - z⁻¹)/(1 - β z⁻¹) is c, c(β-1), c(β-1)β, ... (c = (1-β)/T),
@@ -213,6 +218,7 @@ def test_stroke_rate_noise_variance_matches_the_filter():
     np.testing.assert_array_equal(vr, -SIDE * dr)
 
 
+@pytest.mark.slow
 def test_estimated_velocities_track_a_real_signal():
     # A 1 Hz container oscillation (its mode) read through the default 0.1 Hz
     # integrator: after the transient, V̂ - V is the filter's own error,

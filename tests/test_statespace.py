@@ -96,6 +96,7 @@ def test_default_plant_modes_container_underdamped_shoes_overdamped():
     assert all(md.damping_ratio >= 1.0 - 1e-9 for md in modes[2:])
 
 
+@pytest.mark.slow
 def test_zoh_discretization_matches_runge_kutta():
     """Exact ZOH/FOH stepping against an adaptive RK45 integration of the ODE.
 
@@ -138,6 +139,7 @@ def test_zoh_discretization_matches_runge_kutta():
     assert np.all(np.abs(xs - ref).max(axis=0) <= 1e-6 * scale + 1e-15)
 
 
+@pytest.mark.slow
 def test_container_settles_at_static_offset_after_step():
     """A step h on side A, both A shoes past it: statics gives x_c = h/2, theta = 0.
 

@@ -123,11 +123,13 @@ def test_case_key_is_stable_and_depends_on_every_input():
 
 
 # --------------------------------------------------------------------------- executors
+@pytest.mark.slow
 def test_process_pool_gives_the_serial_table_to_the_last_digit(small_cases, serial_table, tmp_path):
     sweep.run_sweep(small_cases, tmp_path, sweep.ExecutorSpec(workers=2), show_progress=False)
     assert _table(tmp_path) == serial_table
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_gives_the_serial_table_to_the_last_digit(small_cases, serial_table, tmp_path):
     pytest.importorskip("distributed")
     res = sweep.run_sweep(small_cases, tmp_path, sweep.ExecutorSpec(dask_local=2), show_progress=False)
@@ -195,6 +197,7 @@ def _record_files(folder):
     return [p for p in folder.glob("*.json") if not p.name.startswith(".")]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("workers", [1, 2])
 def test_killed_driver_then_resume_gives_the_uninterrupted_table(tmp_path, workers):
     script = tmp_path / "driver.py"
@@ -226,6 +229,7 @@ def test_killed_driver_then_resume_gives_the_uninterrupted_table(tmp_path, worke
     assert _table(cut) == _table(full)
 
 
+@pytest.mark.slow
 def test_dask_worker_killed_mid_sweep_loses_no_case(small_cases, serial_table, tmp_path):
     pytest.importorskip("distributed")
     import threading
@@ -316,6 +320,7 @@ def test_a_prototype_case_matches_a_direct_prototype_run(tmp_path):
     assert float(sweep.read_results(tmp_path / "results.csv")[0]["impact_peak"]) == want["impact_peak"]
 
 
+@pytest.mark.slow
 def test_dask_scheduler_address_runs_the_sweep_there(small_cases, serial_table, tmp_path):
     distributed = pytest.importorskip("distributed")
     import logging
@@ -420,6 +425,7 @@ def _as_from_a_terminal():
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kill_after, sig", [(0, signal.SIGKILL), (2, signal.SIGKILL), (7, signal.SIGKILL),
                                              (3, signal.SIGINT)])
 def test_sweep_json_agrees_with_results_csv_wherever_the_driver_is_stopped(tmp_path, kill_after, sig):
@@ -479,6 +485,7 @@ def test_a_failed_write_leaves_the_old_file_whole_and_no_temporary(tmp_path, mon
 
 
 # --------------------------------------------------------------------------- hardening: processes
+@pytest.mark.slow
 def test_pool_workers_and_resource_tracker_die_with_a_killed_driver(tmp_path):
     psutil = pytest.importorskip("psutil")
     script = tmp_path / "driver.py"
@@ -511,6 +518,7 @@ def test_pool_workers_and_resource_tracker_die_with_a_killed_driver(tmp_path):
     assert not [c.pid for c in children if alive(c)], "orphaned worker or resource tracker"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("executor_args", [["--workers", "2"], ["--dask-local", "2"]])
 def test_ctrl_c_prints_one_clean_line_and_leaves_no_process(tmp_path, executor_args):
     if "--dask-local" in executor_args:

@@ -58,6 +58,7 @@ def test_the_single_fault_form_is_one_fault(toml):
     assert (fault.kind, fault.side, fault.height) == ("step", "B", 0.01)
 
 
+@pytest.mark.slow
 def test_the_ideal_board_is_ideal_whatever_the_config_says_and_records_its_hardware(tmp_path, toml, capsys):
     noisy = toml('[sensors]\nacc_noise = 0.05\nvelocities = "estimated"\n[damper]\ntime_constant_up = 0.02\n')
     scen = toml(TRAIN + "[heldout.b]\nscenario = { duration = 2.5 }\n", "scen.toml")

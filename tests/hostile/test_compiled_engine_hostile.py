@@ -49,6 +49,7 @@ def test_a_library_of_another_version_is_not_used(monkeypatch):
     assert mujoco_api.step_functions() is not None
 
 
+@pytest.mark.slow
 def test_without_the_flags_address_the_substeps_keep_their_sensors_and_the_run_is_the_same(config, monkeypatch):
     from hoist_mj.sim import mujoco_api
 
@@ -96,6 +97,7 @@ def test_ctrl_c_stops_a_long_compiled_run_between_chunks_and_the_model_is_left_u
         np.testing.assert_array_equal(a[sig], b[sig])
 
 
+@pytest.mark.slow
 def test_a_progress_callback_that_raises_stops_the_run(config):
     plant = cosim.make_plant(config, "prototype")
 

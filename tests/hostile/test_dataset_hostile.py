@@ -124,6 +124,7 @@ def test_a_bump_shorter_than_the_prototype_resolves_is_warned_about(tmp_path):
     assert len(spec.warnings) == 1 and "faults.bump.length down to 0.05 m" in spec.warnings[0]
 
 
+@pytest.mark.slow
 def test_a_dataset_too_big_for_the_disk_is_refused_before_anything_runs(tmp_path, monkeypatch):
     spec = load_spec(write_spec(tmp_path)).with_overrides(n=10_000_000)
 
@@ -241,6 +242,7 @@ def _as_from_a_terminal():
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("executor_args", [["--workers", "1"], ["--workers", "2"]])
 def test_ctrl_c_prints_one_line_keeps_the_shards_and_resume_finishes(tmp_path, clean, executor_args):
     spec, _ = clean
@@ -275,6 +277,7 @@ def test_ctrl_c_prints_one_line_keeps_the_shards_and_resume_finishes(tmp_path, c
     assert dataset_bytes(out) == dataset_bytes(tmp_path / "full")
 
 
+@pytest.mark.slow
 def test_relative_paths_from_another_folder(tmp_path, clean):
     spec, reference = clean
     (tmp_path / "specs").mkdir()

@@ -38,6 +38,7 @@ def _step_plain(path: Path, seconds: float):
     return m, x_c, force
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("example", ["bump", "bend", "random", "multi_trapezoid"])
 def test_exported_curved_guides_hold_the_container_for_the_time_they_promise(example, tmp_path):
     cfg = load_config(EXAMPLES / f"{example}.toml")

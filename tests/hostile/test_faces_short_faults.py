@@ -89,6 +89,7 @@ def _brute_envelope(faults, z):
     return out
 
 
+@pytest.mark.slow
 def test_prototype_rim_follows_a_brute_force_envelope_over_bump_random_step_and_gap():
     """The prototype's face is built from the envelope code, so it is checked here against an independent
     computation: the recorded centre of roller 3's rim (lab x, plus its contact penetration beyond the
@@ -163,6 +164,7 @@ position = 8.5
 """
 
 
+@pytest.mark.slow
 def test_cli_prints_the_warning_and_strict_exits_3(tmp_path):
     loose = _cli(tmp_path, SMALL_BUMP)
     assert loose.returncode == 0

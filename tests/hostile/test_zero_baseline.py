@@ -18,6 +18,7 @@ from hoist_mj.studies import sweep
 from hoist_mj.studies.benchmark import load_scenarios
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("text", [NO_FAULT, ZERO_STEP])
 def test_compare_reports_reductions_against_a_zero_baseline_as_undefined(tmp_path, toml, capsys, text):
     assert main(["compare", "--config", str(toml(text)), "--plant", "analytic", "--controllers", "none,passive_on",
@@ -39,6 +40,7 @@ def test_no_false_energy_runaway_without_a_fault_on_the_prototype(toml):
     assert events["energy_runaway"] is False and events["energy_reference"] == "lift-off"
 
 
+@pytest.mark.slow
 def test_validate_without_fault_energy_checks_both_models_stay_at_rest(tmp_path, toml, capsys):
     assert main(["validate", "--config", str(toml(NO_FAULT)), "--out", str(tmp_path / "o")]) == 0
     out, err = capsys.readouterr()
