@@ -28,7 +28,7 @@ points; its output adds the points where each set is cut (exact) but not the
 points where two neighbouring cut sets cross, which costs it an error of order
 ``step**2``.  The universes below put every vertex on the grid and use a
 0.001 A output step, so scikit-fuzzy's own answer is within ~1e-5 A of the
-exact centroid (tests/test_controllers.py measures the two against each other).
+exact centroid (tests/controllers/test_controllers.py measures the two against each other).
 """
 
 from __future__ import annotations

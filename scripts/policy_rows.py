@@ -6,7 +6,7 @@ After ``hoist-mj benchmark --out out/benchmark``: for each leaderboard (ideal,
 realistic) the ``policy`` entry of ``leaderboard.json`` (its held-out metrics
 per scenario, held-out mean, train score) goes under ``"leaderboard"`` in the
 policy file's JSON, with the benchmark's budget, plant and the file's SHA-256,
-so ``tests/test_policy.py`` can check that ``controllers.make("policy", config)``
+so ``tests/controllers/test_policy.py`` can check that ``controllers.make("policy", config)``
 and ``cosim.run`` reproduce every number.
 """
 

@@ -1,4 +1,16 @@
-"""Suite-wide guards."""
+"""Suite-wide guards; the layout of ``tests/``.
+
+The folders mirror the packages: ``model/``, ``sim/``, ``controllers/``, ``kernels/`` (``hoist_kernels``
+and ``hoist_mj.kernels``), ``studies/``, ``views/``, ``cli/``, ``envs/``; ``hostile/`` is the hostile-input
+suite across all of them.  Here at the top: the shared helpers, imported by name from any folder
+(``from plants import one_row_config``, ``from dataset_testing import write_spec``: pyproject.toml puts
+``tests/`` on the path), and the tests of the top-level modules (``io_safe``, ``progress``, the
+compatibility modules in ``test_compat.py``) and of the project as a whole (layers, names, README).
+A test imports the module it tests by its real path (``hoist_mj.sim.loop``, not ``hoist_mj.cosim``).
+Test file names are unique across folders (the folders are not packages).
+
+``pytest -m "not slow"`` is the quick lane; CI runs every test.
+"""
 
 import signal
 

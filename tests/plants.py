@@ -6,7 +6,7 @@ prototype's geometry checks) were derived on the earlier default plant, the
 fit to Table 5's no-control row (``models/plants/one_row_fit.toml``: shoes
 symmetric about the centre of mass, the window at the passage).  They check
 the mechanism, not the plant, so they keep that plant by name; the default
-plant (the joint fit) has its own tests (test_calibration, test_compare_default).
+plant (the joint fit) has its own tests (tests/studies/test_calibration.py).
 """
 
 import math
@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from controllers import Observation
-from hoist_mj.params import load_config
+from hoist_mj.model.config_io import load_config
 
 ONE_ROW_FIT = Path(__file__).resolve().parents[1] / "models" / "plants" / "one_row_fit.toml"
 

@@ -130,7 +130,7 @@ def test_public_signatures_carry_the_new_names(name):
 
 
 def test_make_cases_plant_is_plant_kind():
-    from hoist_mj.params import default_config
+    from hoist_mj.model.config_io import default_config
     from hoist_mj.studies import sweep
 
     cfg = default_config()
@@ -143,7 +143,7 @@ def test_make_cases_plant_is_plant_kind():
 
 
 def test_sensitivity_make_cases_plant_is_plant_kind():
-    from hoist_mj.params import default_config
+    from hoist_mj.model.config_io import default_config
     from hoist_mj.studies import sensitivity
 
     cfg = default_config()
@@ -231,6 +231,6 @@ def test_semi_active_env_plant_is_plant_kind():
 
 
 def _short():
-    from hoist_mj.params import default_config, with_overrides
+    from hoist_mj.model.config_io import default_config, with_overrides
 
     return with_overrides(default_config(), {"scenario.duration": 0.2})

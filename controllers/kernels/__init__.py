@@ -42,7 +42,7 @@ laws that do not read it leave it ``False``; the value is then NaN.
 
 The same compiled law runs on every plant and in the batch analytic runs
 (:mod:`hoist_mj.sim.batch_analytic`).  Every law kernel is held to its Python
-``__call__`` by the tests (``tests/test_kernels.py``); the Python object stays
+``__call__`` by the tests (``tests/kernels/test_kernels.py``); the Python object stays
 the reference.  ``docs/compiled.md`` shows the whole compiled engine.
 """
 

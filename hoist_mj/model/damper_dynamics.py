@@ -48,7 +48,7 @@ Compiled form.  :meth:`DamperLag.kernel` describes the same lag for the
 compiled engine (:mod:`hoist_mj.kernels.damper_lag`: the two factors of each
 direction as data, the four effective currents as state), which runs it with
 the same operations in the same order, so both engines give the same currents
-to the last bit (``tests/test_realism_compiled.py``).
+to the last bit (``tests/sim/test_realism_compiled.py``).
 """
 
 from __future__ import annotations

@@ -58,7 +58,7 @@ noise table drawn before the run from the same generator in the same blocks
 (``_BLOCK`` ticks of ``N_CHANNELS`` normals), so tick ``k`` reads the numbers
 :meth:`Sensors.observe` would draw at its ``k``-th call; the kernel repeats
 ``observe``'s operations in the same order, and the two engines agree to the
-last bit (``tests/test_realism_compiled.py``).
+last bit (``tests/sim/test_realism_compiled.py``).
 """
 
 from __future__ import annotations

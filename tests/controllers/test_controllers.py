@@ -21,8 +21,9 @@ from controllers import Observation
 from controllers.fuzzy_skyhook import I_PEAKS, INPUT_LABELS, V_PEAKS, VR_PEAKS, FuzzySkyhook
 from controllers.pid import PIDSemiActive
 from hoist_mj.model import mr_damper
+from hoist_mj.model.config_io import default_config
+from hoist_mj.model.params import Scenario
 from hoist_mj.model.statespace import container_point_matrix, deflection_matrix
-from hoist_mj.params import Scenario, default_config
 from hoist_mj.sim.plant import PlantReadings
 
 

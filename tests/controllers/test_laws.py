@@ -25,11 +25,12 @@ from controllers.clipped_optimal import ClippedOptimal, lqr_gain, observation_ma
 from controllers.groundhook import Groundhook
 from controllers.hybrid import HybridSkyGround
 from controllers.pid import default_integral_limit
-from hoist_mj import cosim
 from hoist_mj.model import mr_damper
+from hoist_mj.model.config_io import default_config
 from hoist_mj.model.statespace import container_point_matrix, deflection_matrix, discretize, state_space
-from hoist_mj.params import default_config
+from hoist_mj.sim import loop
 from hoist_mj.sim.plant import record_run
+from hoist_mj.sim.plants import make_plant
 from hoist_mj.studies import metrics
 
 
@@ -40,7 +41,7 @@ def config():
 
 @pytest.fixture(scope="module")
 def none_rms(config):
-    res = cosim.run(config, "none", plant_kind="analytic")
+    res = loop.run(config, "none", plant_kind="analytic")
     return metrics.acceleration_metrics(res.t, res["acc"], config)["rms"]
 
 
@@ -372,7 +373,7 @@ def test_active_skyhook_closed_loop_on_the_analytic_plant(config, none_rms):
     # Today's loop checks currents; the law runs here through the plants' own
     # recording loop with its forces applied as they are.
     law = ActiveSkyhook(config)
-    plant = cosim.make_plant(config, "analytic")
+    plant = make_plant(config, "analytic")
     rec = record_run(plant, config, lambda k, r: law(Observation.from_readings(r)))
     rms = metrics.acceleration_metrics(rec["t"], rec["acc"], config)["rms"]
     assert rms < 0.5 * none_rms
@@ -382,7 +383,7 @@ def test_active_skyhook_closed_loop_on_the_analytic_plant(config, none_rms):
 # ---------------------------------------------------------- closed-loop smoke
 @pytest.mark.parametrize("name", ["groundhook", "hybrid", "clipped_optimal"])
 def test_semi_active_laws_reduce_rms_on_the_analytic_plant(name, config, none_rms):
-    res = cosim.run(config, name, plant_kind="analytic")
+    res = loop.run(config, name, plant_kind="analytic")
     rms = metrics.acceleration_metrics(res.t, res["acc"], config)["rms"]
     assert rms < none_rms
     if name != "hybrid":  # the on-off laws command only 0 or 1 A; the hybrid any current in between

@@ -12,9 +12,9 @@ from plants import make_obs
 import controllers
 from controllers.kernels import observation_array
 from controllers.policy import MLP, Policy, observation_vector, shipped_file
-from hoist_mj import cosim
-from hoist_mj.model.config_io import with_overrides
-from hoist_mj.params import default_config
+from hoist_mj.model.config_io import default_config, with_overrides
+from hoist_mj.sim import loop
+from hoist_mj.sim.plants import make_plant
 
 #: Typical sizes of the inputs (s, m/s^2, m/s, m/s, m, m/s): the scales make them O(1).
 SCALE = np.array([0.0, 3.0] + [20.0] * 8 + [200.0] * 4 + [20.0] * 4)
@@ -108,9 +108,9 @@ def test_save_and_load_round_trip(policy_file):
 
 def test_a_run_on_the_compiled_engine_equals_the_python_engine(policy_file):
     cfg = with_overrides(default_config(), {"scenario.duration": 1.5})
-    plant = cosim.make_plant(cfg, "prototype")
-    fast = cosim.run(cfg, controllers.make("policy", cfg, file=policy_file), plant)
-    slow = cosim.run(cfg, controllers.make("policy", cfg, file=policy_file), plant, engine="python")
+    plant = make_plant(cfg, "prototype")
+    fast = loop.run(cfg, controllers.make("policy", cfg, file=policy_file), plant)
+    slow = loop.run(cfg, controllers.make("policy", cfg, file=policy_file), plant, engine="python")
     assert fast.meta["engine"] == "compiled" and slow.meta["engine"] == "python"
     for sig in slow.signals:
         np.testing.assert_array_equal(fast[sig], slow[sig], err_msg=sig)
@@ -128,8 +128,8 @@ def test_a_python_callable_runs_on_the_python_engine(policy_file):
 
     law = Policy(fn=fn)
     assert law.kernel() is None
-    res = cosim.run(cfg, law)
-    ref = cosim.run(cfg, Policy(file=policy_file), engine="python")
+    res = loop.run(cfg, law)
+    ref = loop.run(cfg, Policy(file=policy_file), engine="python")
     assert res.meta["engine"] == "python" and calls[0] == (18,) and len(calls) == cfg.scenario.n_ticks + 1
     np.testing.assert_array_equal(res["current"], ref["current"])
 
@@ -170,7 +170,7 @@ def test_the_shipped_policies_reproduce_their_leaderboard_rows(label):
         cfg = config_from_dict(merge_sections(held[name], realism(label)))
         law = controllers.make("policy", cfg)
         assert law.file == SHIPPED[label]
-        res = cosim.run(cfg, law)
+        res = loop.run(cfg, law)
         m = summarize(res, cfg)
         peak = float(np.max(np.abs(res["acc"][window_mask(res.t, cfg)])))
         for key, got in (("rms", m["rms"]), ("max", m["max"]), ("peak", peak), ("chatter", m["chatter"]),

@@ -15,11 +15,11 @@ from gymnasium.utils.env_checker import check_env
 import controllers
 import hoist_mj.envs
 from controllers import Observation
-from hoist_mj import cosim
 from hoist_mj.envs import ENV_ID, FaultDistribution, SemiActiveEnv
 from hoist_mj.envs.episodes import merge
 from hoist_mj.errors import PrototypeDiverged
 from hoist_mj.model.config_io import config_from_dict
+from hoist_mj.sim import loop
 from hoist_mj.sim.contact import RIM_BOUNCE_MAX_S
 from hoist_mj.studies import benchmark
 
@@ -117,7 +117,7 @@ def test_a_laws_actions_reproduce_its_cosim_run(scen, name, hardware):
     law = controllers.make(name, cfg)
     rows, info, term, trunc = drive(env, law, "step")
     assert trunc and not term and len(rows["acc"]) == cfg.scenario.n_ticks + 1
-    res = cosim.run(cfg, controllers.make(name, cfg), engine="python")
+    res = loop.run(cfg, controllers.make(name, cfg), engine="python")
     np.testing.assert_array_equal(rows["acc"], res["acc"])
     np.testing.assert_array_equal(rows["action"], res["current"])
     np.testing.assert_array_equal(rows["damper_force"], res["damper_force"])
@@ -128,7 +128,7 @@ def test_a_laws_actions_reproduce_its_cosim_run(scen, name, hardware):
         np.testing.assert_array_equal(obs[:, 6:10], res["container_v_at_shoe"] - res["shoe_v"])
         np.testing.assert_array_equal(obs[:, 10:14], res["deflection"])
         np.testing.assert_array_equal(obs[:, 14:18], res["deflection_rate"])
-        fast = cosim.run(cfg, controllers.make(name, cfg))
+        fast = loop.run(cfg, controllers.make(name, cfg))
         assert fast.meta["engine"] == "compiled"
         np.testing.assert_allclose(rows["acc"], fast["acc"], rtol=0, atol=1e-9)
     else:  # the sensors stand between: what the controller saw is not the truth
@@ -163,7 +163,7 @@ def test_the_penalties_sum_to_the_runs_chatter_and_energy(scen):
     with_chatter, _, _, _ = drive(chat, controllers.make("skyhook"), "step")
     with_energy, _, _, _ = drive(energy, controllers.make("skyhook"), "step")
     cfg = config_from_dict(plain.source.fixed["step"])
-    res = cosim.run(cfg, "skyhook")
+    res = loop.run(cfg, "skyhook")
     m = summarize(res, cfg)
     assert base["reward"].sum() - with_chatter["reward"].sum() == pytest.approx(m["chatter"], rel=1e-9)
     # Energy by the rectangle rule over the ticks (the benchmark's damper_energy is the trapezoid: within 1 %).
@@ -219,7 +219,7 @@ def test_a_contact_loss_ends_the_episode_with_terminated(tmp_path):
     rows, info, term, trunc = drive(env, controllers.make("passive_off"), "away")
     assert term and not trunc and info["event"] == "contact lost"
     cfg = config_from_dict(env.source.fixed["away"])
-    res = cosim.run(cfg, "passive_off")
+    res = loop.run(cfg, "passive_off")
     real = [c for c in res.meta["events"]["contact_losses"] if c["duration_s"] > RIM_BOUNCE_MAX_S]
     assert real, "the scenario must lose contact for this test to mean anything"
     first = min(real, key=lambda c: c["start_s"])

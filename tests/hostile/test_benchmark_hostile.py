@@ -9,9 +9,9 @@ import re
 import pytest
 from hostile_inputs import one_line_error
 
-from hoist_mj import cosim
 from hoist_mj.cli.main import main
 from hoist_mj.model.config_io import config_from_dict
+from hoist_mj.sim import loop
 from hoist_mj.studies import benchmark
 from hoist_mj.studies.metrics import summarize
 
@@ -75,7 +75,7 @@ def test_the_ideal_board_is_ideal_whatever_the_config_says_and_records_its_hardw
     # The right number: skyhook's held-out RMS is that of a run with ideal sensors and no lag.
     cfg = config_from_dict({"scenario": {"duration": 2.5}})
     assert ideal["controllers"]["skyhook"]["heldout"]["b"]["rms"] == summarize(
-        cosim.run(cfg, "skyhook", plant_kind="analytic"), cfg)["rms"]
+        loop.run(cfg, "skyhook", plant_kind="analytic"), cfg)["rms"]
     assert benchmark.hardware("ideal")["sensors"]["acc_noise"] == 0.0
 
 

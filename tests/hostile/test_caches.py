@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import pytest
 
-from hoist_mj import cosim
 from hoist_mj.errors import OutputError
-from hoist_mj.metrics import summarize
 from hoist_mj.model.config_io import load_config
+from hoist_mj.sim import loop
 from hoist_mj.studies import sweep
 from hoist_mj.studies.benchmark import Evaluation
 from hoist_mj.studies.cache_key import files_read
+from hoist_mj.studies.metrics import summarize
 
 PROFILE = "position_m,offset_m\n8.0,0.0\n8.5,{h}\n9.5,0.0\n"
 CONFIG = '[[faults]]\nkind = "profile"\nfile = "survey.csv"\n[scenario]\nduration = 2.5\n'
@@ -39,5 +39,5 @@ def test_editing_a_profile_csv_between_runs_is_never_a_cache_hit(tmp_path, toml)
     # ... and with --force it runs the edited survey: the number of a fresh run of it.
     res = sweep.run_sweep(edited, tmp_path / "out", sweep.ExecutorSpec(workers=1), resume=True, force=True,
                           show_progress=False)
-    fresh = summarize(cosim.run(cfg, "none", plant_kind="analytic"), cfg)["impact_peak"]
+    fresh = summarize(loop.run(cfg, "none", plant_kind="analytic"), cfg)["impact_peak"]
     assert res.skipped == [] and res.records[0]["metrics"]["impact_peak"] == fresh != old_peak

@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 
 import controllers
-from hoist_mj import cosim
-from hoist_mj.params import default_config, with_overrides
+from hoist_mj.model.config_io import default_config, with_overrides
+from hoist_mj.sim import loop
+from hoist_mj.sim.plants import make_plant
 
 pytest.importorskip("numba")
 
@@ -28,9 +29,9 @@ def test_without_mujocos_c_library_the_prototype_runs_on_the_python_engine(confi
     from hoist_mj.sim import mujoco_api
 
     monkeypatch.setattr(mujoco_api, "step_functions", lambda: None)
-    plant = cosim.make_plant(config, "prototype")
+    plant = make_plant(config, "prototype")
     assert plant.compiled() is None
-    res = cosim.run(config, "fuzzy_skyhook", plant)
+    res = loop.run(config, "fuzzy_skyhook", plant)
     assert res.meta["engine"] == "python"
 
 
@@ -53,11 +54,11 @@ def test_a_library_of_another_version_is_not_used(monkeypatch):
 def test_without_the_flags_address_the_substeps_keep_their_sensors_and_the_run_is_the_same(config, monkeypatch):
     from hoist_mj.sim import mujoco_api
 
-    plant = cosim.make_plant(config, "prototype")
+    plant = make_plant(config, "prototype")
     assert mujoco_api.disableflags_address(plant.model) != 0  # found on this build
-    fast = cosim.run(config, "pid", plant)
+    fast = loop.run(config, "pid", plant)
     monkeypatch.setattr(mujoco_api, "disableflags_address", lambda model: 0)
-    slow = cosim.run(config, "pid", plant)
+    slow = loop.run(config, "pid", plant)
     assert slow.meta["engine"] == "compiled"
     for sig in fast.signals:
         np.testing.assert_array_equal(fast[sig], slow[sig])
@@ -66,7 +67,7 @@ def test_without_the_flags_address_the_substeps_keep_their_sensors_and_the_run_i
 def test_the_flags_probe_leaves_the_flags_as_found():
     from hoist_mj.sim import mujoco_api
 
-    plant = cosim.make_plant(default_config(), "prototype")
+    plant = make_plant(default_config(), "prototype")
     plant.model.opt.disableflags = 5
     address = mujoco_api.disableflags_address(plant.model)
     assert plant.model.opt.disableflags == 5 and address != 0
@@ -77,13 +78,13 @@ def test_the_flags_probe_leaves_the_flags_as_found():
 
 def test_ctrl_c_stops_a_long_compiled_run_between_chunks_and_the_model_is_left_usable():
     config = with_overrides(default_config(), {"scenario.duration": 60.0})
-    plant = cosim.make_plant(config, "prototype")
+    plant = make_plant(config, "prototype")
     flags = plant.model.opt.disableflags
     timer = threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT))
     timer.start()
     try:
         with pytest.raises(KeyboardInterrupt):
-            cosim.run(config, "skyhook", plant)
+            loop.run(config, "skyhook", plant)
     finally:
         timer.cancel()
     # Stopped inside the run (the compiled loop returns every 1000 ticks), not after it:
@@ -91,22 +92,22 @@ def test_ctrl_c_stops_a_long_compiled_run_between_chunks_and_the_model_is_left_u
     assert plant.k != config.scenario.n_ticks
     assert plant.model.opt.disableflags == flags  # the substeps' sensor flag was restored
     short = with_overrides(default_config(), SHORT)
-    again = cosim.make_plant(short, "prototype")
-    a, b = cosim.run(short, "skyhook", again), cosim.run(short, "skyhook", again, engine="python")
+    again = make_plant(short, "prototype")
+    a, b = loop.run(short, "skyhook", again), loop.run(short, "skyhook", again, engine="python")
     for sig in b.signals:
         np.testing.assert_array_equal(a[sig], b[sig])
 
 
 @pytest.mark.slow
 def test_a_progress_callback_that_raises_stops_the_run(config):
-    plant = cosim.make_plant(config, "prototype")
+    plant = make_plant(config, "prototype")
 
     def stop(k, n):
         if k >= 200:
             raise RuntimeError("enough")
 
     with pytest.raises(RuntimeError, match="enough"):
-        cosim.run(config, "fuzzy_skyhook", plant, progress=stop)
+        loop.run(config, "fuzzy_skyhook", plant, progress=stop)
     assert plant.k != config.scenario.n_ticks
 
 
@@ -134,13 +135,13 @@ def test_a_kernel_that_divides_by_zero_raises_as_its_python_law_does(config):
             return LawKernel(breaks_at, params=np.array([0.2]), state=np.zeros(0))
 
     for kind in ("prototype", "analytic"):
-        plant = cosim.make_plant(config, kind)
+        plant = make_plant(config, kind)
         for engine in ("auto", "python"):
             with pytest.raises(ZeroDivisionError):
-                cosim.run(config, Breaks(), plant, engine=engine)
+                loop.run(config, Breaks(), plant, engine=engine)
         flags = plant.model.opt.disableflags if kind == "prototype" else None
         if flags is not None:
-            assert cosim.run(config, "none", plant).meta["engine"] == "compiled"
+            assert loop.run(config, "none", plant).meta["engine"] == "compiled"
 
 
 @pytest.mark.parametrize("bad", [np.zeros((2, 2)), "gains", {"kp": 1.0}])

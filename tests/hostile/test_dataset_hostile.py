@@ -237,7 +237,7 @@ def test_a_full_disk_leaves_no_partial_shard_and_the_build_resumes(tmp_path, cle
 
 
 def _as_from_a_terminal():
-    # A command started from a shell: Ctrl-C at its default disposition, unblocked (see tests/test_sweep.py).
+    # A command started from a shell: Ctrl-C at its default disposition, unblocked (see tests/studies/test_sweep.py).
     signal.signal(signal.SIGINT, signal.SIG_DFL)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 

@@ -34,13 +34,13 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from hoist_mj import cosim
 from hoist_mj.errors import ParameterError
-from hoist_mj.metrics import impact_peak
 from hoist_mj.model.config_io import config_from_dict
 from hoist_mj.model.faults import MeasuredProfile
 from hoist_mj.model.params import Config, check_config
+from hoist_mj.sim import loop
 from hoist_mj.sim.events import run_warnings
+from hoist_mj.studies.metrics import impact_peak
 
 RTOL, ATOL = 0.10, 1e-3
 EXAMPLES = int(os.environ.get("HYPOTHESIS_FACES_EXAMPLES", "30"))
@@ -112,7 +112,7 @@ def test_prototype_and_analytic_agree_on_the_first_impact_or_say_why(tables):
         msg = str(exc)
         assert "\n" not in msg and "allowed" in msg, msg
         return
-    runs = {p: cosim.run(cfg, "none", plant_kind=p) for p in ("prototype", "analytic")}
+    runs = {p: loop.run(cfg, "none", plant_kind=p) for p in ("prototype", "analytic")}
     proto, ana = runs["prototype"], runs["analytic"]
     P, A = (impact_peak(r["t"], r["acc"], cfg) for r in (proto, ana))
     assert np.isfinite(P) and np.isfinite(A)

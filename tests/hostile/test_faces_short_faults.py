@@ -13,13 +13,13 @@ import mujoco
 import numpy as np
 import pytest
 
-from hoist_mj import cosim
 from hoist_mj.errors import ParameterError
-from hoist_mj.metrics import impact_peak
 from hoist_mj.model.config_io import config_from_dict
 from hoist_mj.model.faults import Bend, Bump, GuideProfile, Ramp
+from hoist_mj.sim import loop
 from hoist_mj.sim.events import run_warnings
 from hoist_mj.sim.prototype import Prototype
+from hoist_mj.studies.metrics import impact_peak
 
 R = 0.15
 ROOT = Path(__file__).resolve().parents[2]
@@ -29,7 +29,7 @@ def _peaks(faults, duration=1.0):
     cfg = config_from_dict({"faults": faults, "scenario": {"duration": duration}})
     out = {}
     for plant in ("prototype", "analytic"):
-        res = cosim.run(cfg, "none", plant_kind=plant)
+        res = loop.run(cfg, "none", plant_kind=plant)
         out[plant] = (impact_peak(res["t"], res["acc"], cfg), res.meta)
     return out["prototype"], out["analytic"]
 

@@ -7,9 +7,9 @@ rollers at t = 0").  Both plants now start at rest on the faces they stand on, f
 import numpy as np
 import pytest
 
-from hoist_mj import cosim
 from hoist_mj.errors import ParameterError
 from hoist_mj.model.config_io import config_from_dict, load_config
+from hoist_mj.sim import loop
 
 SURVEY = """position_m,offset_m
 0.0,0.0
@@ -29,7 +29,7 @@ def from_zero(tmp_path):
 
 
 def _runs(cfg):
-    return {p: cosim.run(cfg, "none", plant_kind=p) for p in ("analytic", "prototype")}
+    return {p: loop.run(cfg, "none", plant_kind=p) for p in ("analytic", "prototype")}
 
 
 def test_a_survey_from_0_m_runs_and_both_plants_start_in_equilibrium(from_zero):

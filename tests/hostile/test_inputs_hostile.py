@@ -6,10 +6,10 @@ from __future__ import annotations
 import pytest
 from hostile_inputs import NO_FAULT, one_line_error
 
-from hoist_mj import cosim
 from hoist_mj.cli.main import main
 from hoist_mj.errors import ParameterError
 from hoist_mj.model.config_io import default_config, load_config, with_overrides
+from hoist_mj.sim import loop
 from hoist_mj.studies import sweep, validate
 
 STOPS_SHORT = ('[scenario]\nprofile = "trapezoid"\nspeed = 6.0\nacceleration = 1.5\ndeceleration = 1.5\n'
@@ -53,15 +53,15 @@ def test_validate_with_a_run_that_ends_before_the_window_is_refused_before_the_r
 def test_cosim_run_says_what_it_expects(argument, value):
     args = {"config": default_config(), "controller": "none", **{argument: value}}
     with pytest.raises(ParameterError, match=rf"^{argument} = .* \({type(value).__name__}\) is invalid: allowed") as e:
-        cosim.run(args["config"], args["controller"], plant_kind="analytic")
+        loop.run(args["config"], args["controller"], plant_kind="analytic")
     assert "\n" not in str(e.value)
 
 
 def test_cosim_run_takes_a_dict_in_the_toml_layout_as_the_config():
     # Documented in loop.run: a dict is the defaults with those sections applied (config_io.config_from_dict).
-    via_dict = cosim.run({"hoist": {"m": 12000.0}, "scenario": {"duration": 2.5}}, "none", plant_kind="analytic")
+    via_dict = loop.run({"hoist": {"m": 12000.0}, "scenario": {"duration": 2.5}}, "none", plant_kind="analytic")
     cfg = with_overrides(default_config(), {"hoist.m": 12000.0, "scenario.duration": 2.5})
-    assert (via_dict["acc"] == cosim.run(cfg, "none", plant_kind="analytic")["acc"]).all()
+    assert (via_dict["acc"] == loop.run(cfg, "none", plant_kind="analytic")["acc"]).all()
 
 
 def test_a_grid_value_that_is_no_number_or_a_repeated_controller_is_refused_before_any_case(tmp_path):

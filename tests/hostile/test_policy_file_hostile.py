@@ -8,10 +8,9 @@ import pytest
 
 import controllers
 from controllers.policy import FORMAT, MLP, Policy
-from hoist_mj import cosim
 from hoist_mj.errors import ControllerError, InputFileError, ParameterError
-from hoist_mj.model.config_io import with_overrides
-from hoist_mj.params import default_config
+from hoist_mj.model.config_io import default_config, with_overrides
+from hoist_mj.sim import loop
 
 
 def good_arrays(seed=0) -> dict:
@@ -119,5 +118,5 @@ def test_file_and_fn_together_and_a_callable_that_is_not_one():
 def test_a_callable_returning_nonsense_stops_the_run_naming_the_tick(returned, match):
     cfg = with_overrides(default_config(), {"scenario.duration": 1.0})
     with pytest.raises(ControllerError, match=match) as err:
-        cosim.run(cfg, Policy(fn=returned), plant_kind="analytic")
+        loop.run(cfg, Policy(fn=returned), plant_kind="analytic")
     assert "controller 'policy' at tick 0" in str(err.value)

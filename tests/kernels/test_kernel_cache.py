@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 cache = pytest.importorskip("hoist_kernels.cache")
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_stale_entries_are_dropped_when_any_kernel_source_changes(tmp_path):

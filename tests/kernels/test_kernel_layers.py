@@ -9,7 +9,7 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = {"hoist_kernels": ROOT / "hoist_kernels", "controllers.kernels": ROOT / "controllers" / "kernels",
             "hoist_mj.kernels": ROOT / "hoist_mj" / "kernels"}
 OURS = ("hoist_kernels", "hoist_mj", "controllers")

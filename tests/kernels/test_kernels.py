@@ -22,8 +22,8 @@ from controllers import Observation
 from controllers.fuzzy_skyhook import FuzzySkyhook, triangles
 from controllers.pid import PIDSemiActive
 from hoist_mj.model import mr_damper
+from hoist_mj.model.config_io import default_config
 from hoist_mj.model.guide import shoe_side_signs
-from hoist_mj.params import default_config
 
 kernels = pytest.importorskip("controllers.kernels")
 damper_kernels = pytest.importorskip("hoist_mj.kernels.mr_damper")

@@ -11,7 +11,7 @@ from hoist_mj.sim import analytic, guide_faces, prototype
 from hoist_mj.sim.plant import open_loop
 from hoist_mj.studies.validate import compare
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "faults"
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples" / "faults"
 MEETS = ["step", "bump", "bend", "ramp", "random", "profile", "multi_trapezoid"]
 
 

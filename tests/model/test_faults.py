@@ -7,6 +7,7 @@ from hoist_mj.errors import InputFileError, ParameterError
 from hoist_mj.model.config_io import (
     config_from_dict,
     config_to_dict,
+    default_config,
     load_config,
     save_config,
     with_overrides,
@@ -24,7 +25,6 @@ from hoist_mj.model.faults import (
 from hoist_mj.model.guide import fault_times, passage_time, shoe_excitation
 from hoist_mj.model.motion import HoistCycle
 from hoist_mj.model.params import Scenario
-from hoist_mj.params import default_config
 
 R = 0.15
 

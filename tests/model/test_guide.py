@@ -5,8 +5,9 @@ import math
 import numpy as np
 import pytest
 
+from hoist_mj.model.config_io import default_config, with_overrides
 from hoist_mj.model.guide import envelope_extent, first_contact_time, passage_time, roller_path, shoe_excitation
-from hoist_mj.params import GuideFault, default_config, with_overrides
+from hoist_mj.model.params import GuideFault
 
 
 @pytest.mark.slow

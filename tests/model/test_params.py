@@ -5,10 +5,7 @@ import math
 
 import pytest
 
-from hoist_mj.params import (
-    GuideFault,
-    HoistParams,
-    Scenario,
+from hoist_mj.model.config_io import (
     config_from_dict,
     config_to_toml,
     default_config,
@@ -16,6 +13,7 @@ from hoist_mj.params import (
     save_config,
     with_overrides,
 )
+from hoist_mj.model.params import GuideFault, HoistParams, Scenario
 
 
 def _numeric_fields(cls):

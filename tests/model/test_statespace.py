@@ -6,9 +6,10 @@ import scipy.integrate
 import scipy.linalg
 from plants import one_row_config  # written for the one-row plant (tests/plants.py)
 
+from hoist_mj.model.config_io import with_overrides
 from hoist_mj.model.guide import SHOE_SIDES, passage_time, shoe_excitation
+from hoist_mj.model.params import HoistParams
 from hoist_mj.model.statespace import discretize, modal_summary, state_space
-from hoist_mj.params import HoistParams, with_overrides
 from hoist_mj.sim.analytic import AnalyticPlant, simulate
 
 

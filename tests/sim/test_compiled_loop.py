@@ -23,10 +23,11 @@ from controllers import Controller
 from controllers.fuzzy_skyhook import FuzzySkyhook
 from controllers.pid import PIDSemiActive
 from controllers.skyhook import Skyhook
-from hoist_mj import cosim
 from hoist_mj.errors import ControllerError, ParameterError, SimulationError
-from hoist_mj.params import default_config, with_overrides
+from hoist_mj.model.config_io import default_config, with_overrides
+from hoist_mj.sim import loop
 from hoist_mj.sim.actuation import IdealForce, MRDampers
+from hoist_mj.sim.plants import make_plant
 
 kernels = pytest.importorskip("controllers.kernels")
 
@@ -40,12 +41,12 @@ def config():
 
 @pytest.fixture(scope="module")
 def plants(config):
-    return {kind: cosim.make_plant(config, kind) for kind in ("prototype", "analytic")}
+    return {kind: make_plant(config, kind) for kind in ("prototype", "analytic")}
 
 
 def both(config, plant, make, **kw):
-    return (cosim.run(config, make(), plant, engine="auto", **kw),
-            cosim.run(config, make(), plant, engine="python", **kw))
+    return (loop.run(config, make(), plant, engine="auto", **kw),
+            loop.run(config, make(), plant, engine="python", **kw))
 
 
 @pytest.mark.slow
@@ -63,7 +64,7 @@ def test_compiled_engine_equals_python_for_every_builtin_controller(config, plan
 @pytest.mark.parametrize("name", ["fuzzy_skyhook", "pid"])  # without and with the acceleration read
 def test_compiled_prototype_equals_python_at_other_control_periods(name, period):
     cfg = with_overrides(default_config(), {**SHORT, "scenario.control_period": period})
-    plant = cosim.make_plant(cfg, "prototype")
+    plant = make_plant(cfg, "prototype")
     a, b = both(cfg, plant, lambda: controllers.make(name, cfg))
     assert a.meta["physics_substeps"] == round(period / 0.0005)
     for sig in b.signals:
@@ -76,9 +77,9 @@ def test_compiled_prototype_equals_python_on_curved_guides_and_hoisting_cycles(e
 
     from hoist_mj.model.config_io import load_config
 
-    path = Path(__file__).resolve().parents[1] / "examples" / "faults" / f"{example}.toml"
+    path = Path(__file__).resolve().parents[2] / "examples" / "faults" / f"{example}.toml"
     cfg = with_overrides(load_config(path), {"scenario.duration": 2.0})
-    plant = cosim.make_plant(cfg, "prototype")
+    plant = make_plant(cfg, "prototype")
     assert plant.guide_window is not None or plant._cycle is not None
     a, b = both(cfg, plant, lambda: controllers.make("fuzzy_skyhook", cfg))
     for sig in b.signals:
@@ -130,28 +131,28 @@ def test_python_controllers_and_overrides_run_in_python(config, plants):
             return 0.5 * super().forces(commands, deflection, deflection_rate)
 
     plant = plants["analytic"]
-    assert cosim.run(config, Groundhook(), plant).meta["engine"] == "python"
-    half = cosim.run(config, HalfSkyhook(), plant)
+    assert loop.run(config, Groundhook(), plant).meta["engine"] == "python"
+    half = loop.run(config, HalfSkyhook(), plant)
     assert half.meta["engine"] == "python" and half["current"].max() == 0.5
-    assert cosim.run(config, Skyhook(), plant, damper=SoftDampers()).meta["engine"] == "python"
+    assert loop.run(config, Skyhook(), plant, damper=SoftDampers()).meta["engine"] == "python"
     kept = []
-    res = cosim.run(config, Skyhook(), plant, observer=lambda k, p: kept.append(k))
+    res = loop.run(config, Skyhook(), plant, observer=lambda k, p: kept.append(k))
     assert res.meta["engine"] == "python" and len(kept) == config.scenario.n_ticks + 1
 
 
 def test_invalid_engine_refused(config):
     with pytest.raises(ParameterError, match=r"engine = 'numba' is invalid: allowed one of 'auto', 'python'"):
-        cosim.run(config, "skyhook", plant_kind="analytic", engine="numba")
+        loop.run(config, "skyhook", plant_kind="analytic", engine="numba")
 
 
 @pytest.mark.parametrize("kind", ["prototype", "analytic"])
 def test_compiled_runs_are_deterministic_and_report_progress(config, plants, kind):
     calls_a, calls_b = [], []
-    a = cosim.run(config, "fuzzy_skyhook", plants[kind], progress=lambda k, n: calls_a.append((k, n)))
-    b = cosim.run(config, "fuzzy_skyhook", plants[kind])
+    a = loop.run(config, "fuzzy_skyhook", plants[kind], progress=lambda k, n: calls_a.append((k, n)))
+    b = loop.run(config, "fuzzy_skyhook", plants[kind])
     for sig in a.signals:
         np.testing.assert_array_equal(a[sig], b[sig])
-    cosim.run(config, "fuzzy_skyhook", plants[kind], engine="python", progress=lambda k, n: calls_b.append((k, n)))
+    loop.run(config, "fuzzy_skyhook", plants[kind], engine="python", progress=lambda k, n: calls_b.append((k, n)))
     assert calls_a == calls_b and calls_a[-1] == (1500, 1500)
 
 
@@ -189,7 +190,7 @@ def _messages(config, plant, make, **kw):
     out = []
     for engine in ("auto", "python"):
         with pytest.raises((ControllerError, SimulationError)) as exc:
-            cosim.run(config, make(), plant, engine=engine, **kw)
+            loop.run(config, make(), plant, engine=engine, **kw)
         out.append((type(exc.value), str(exc.value)))
     return out
 
@@ -218,7 +219,7 @@ def test_a_prototype_out_of_bounds_stops_both_engines_with_the_same_message(conf
     match = r"Prototype with controller 'bad_one' failed at tick \d+ \(t = .* s\): prototype diverged at .* beyond"
     for engine in ("auto", "python"):
         with pytest.raises(SimulationError, match=match) as exc:
-            cosim.run(config, _Bad(1e7), plants["prototype"], engine=engine, damper=IdealForce(max_force=1e8))
+            loop.run(config, _Bad(1e7), plants["prototype"], engine=engine, damper=IdealForce(max_force=1e8))
         msgs.append(str(exc.value))
     assert msgs[0] == msgs[1]
 
@@ -229,13 +230,13 @@ def test_a_prototype_mujoco_resets_stops_both_engines_with_the_same_message(conf
     monkeypatch.chdir(tmp_path)  # MuJoCo writes its warning to MUJOCO_LOG.TXT here
     msgs = []
     for engine in ("auto", "python"):
-        plant = cosim.make_plant(config, "prototype")
+        plant = make_plant(config, "prototype")
         rim = plant.model.body("roller_1").id
         plant.model.body_mass[rim] = plant.model.body_inertia[rim] = 1e-12
         with pytest.raises(SimulationError, match=r"Prototype with controller 'skyhook' failed at tick \d+ "
                                                   r"\(t = .* s\): prototype diverged by t = .* s: "
                                                   r"MuJoCo mjWARN_BADQACC") as exc:
-            cosim.run(config, "skyhook", plant, engine=engine)
+            loop.run(config, "skyhook", plant, engine=engine)
         msgs.append(str(exc.value))
     assert msgs[0] == msgs[1]
 
@@ -248,13 +249,13 @@ def test_a_diverging_analytic_model_stops_both_engines_with_the_same_message(con
     # A linear model this stable cannot be driven to overflow by finite forces,
     # and where an overflow happens depends on the order of a sum; a NaN in the
     # guide excitation at tick 700 enters the state advanced to tick 700 (FOH), on both.
-    plant = cosim.make_plant(config, "analytic")
+    plant = make_plant(config, "analytic")
     plant._W_all[700, 0] = np.nan
     msgs = []
     for engine in ("auto", "python"):
         with pytest.raises(SimulationError, match=rf"AnalyticPlant with controller '{name}' failed at tick \d+ "
                                                   r"\(t = .* s\): analytic model diverged at t = .* s "
                                                   r"\(non-finite state\)") as exc:
-            cosim.run(config, name, plant, engine=engine)
+            loop.run(config, name, plant, engine=engine)
         msgs.append(str(exc.value))
     assert msgs[0] == msgs[1] and "tick 700 (t = 0.7000 s)" in msgs[0]

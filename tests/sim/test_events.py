@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from plants import one_row_config  # written for the one-row plant (tests/plants.py)
 
+from hoist_mj.model.config_io import with_overrides
 from hoist_mj.model.guide import shoe_side_signs
-from hoist_mj.params import with_overrides
 from hoist_mj.sim import analytic, loop
 from hoist_mj.sim.contact import ContactLoss
 from hoist_mj.sim.events import RUNAWAY_ENERGY_FACTOR, Events, event_names, lateral_energy, run_warnings

@@ -13,18 +13,19 @@ import pytest
 
 import controllers
 from controllers import Observation
-from hoist_mj import cosim
 from hoist_mj.model import mr_damper
+from hoist_mj.model.config_io import default_config, with_overrides
 from hoist_mj.model.damper_dynamics import DamperDynamicsParams, DamperLag
 from hoist_mj.model.sensors import SensorParams, Sensors
-from hoist_mj.params import default_config, with_overrides
+from hoist_mj.sim import loop
 from hoist_mj.sim.plant import record_run
+from hoist_mj.sim.plants import make_plant
 
 
 def composed_run(config, name, lag_params, sensor_params):
     period = config.scenario.control_period
     ctrl, lag, sensors = controllers.make(name, config), DamperLag(lag_params, period), Sensors(sensor_params, period)
-    plant = cosim.make_plant(config, "analytic")
+    plant = make_plant(config, "analytic")
     currents = []
 
     def forces_for(k, r):
@@ -46,8 +47,8 @@ def test_ideal_lag_and_sensors_reproduce_the_loop_bit_for_bit(name, duration):
     config = default_config() if duration is None else with_overrides(default_config(),
                                                                        {"scenario.duration": duration})
     rec, cur = composed_run(config, name, DamperDynamicsParams(), SensorParams())
-    # The Python engine: the compiled one is held to it separately (tests/test_compiled_loop.py, 1e-9).
-    ref = cosim.run(config, name, plant_kind="analytic", engine="python")
+    # The Python engine: the compiled one is held to it separately (tests/sim/test_compiled_loop.py, 1e-9).
+    ref = loop.run(config, name, plant_kind="analytic", engine="python")
     np.testing.assert_array_equal(rec["acc"], ref["acc"])
     np.testing.assert_array_equal(rec["damper_force"], ref["damper_force"])
     np.testing.assert_array_equal(cur, ref["current"])
@@ -81,10 +82,10 @@ def _realistic_config():
 def test_the_loop_applies_the_configs_damper_lag_and_sensors_as_composed_by_hand(name):
     # [damper] and [sensors] in the config put the same lag and sensor chain in cosim.run as
     # the hand composition above: the same arithmetic in the same order, so bit for bit (the
-    # Python engine; the compiled one is held to it in tests/test_realism_compiled.py).
+    # Python engine; the compiled one is held to it in tests/sim/test_realism_compiled.py).
     config, lag, sens = _realistic_config()
     rec, cur = composed_run(config, name, lag, sens)
-    res = cosim.run(config, name, plant_kind="analytic", engine="python")
+    res = loop.run(config, name, plant_kind="analytic", engine="python")
     np.testing.assert_array_equal(res["acc"], rec["acc"])
     np.testing.assert_array_equal(res["damper_force"], rec["damper_force"])
-    assert not np.array_equal(res["acc"], cosim.run(default_config(), name, plant_kind="analytic")["acc"])
+    assert not np.array_equal(res["acc"], loop.run(default_config(), name, plant_kind="analytic")["acc"])

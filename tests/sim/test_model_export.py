@@ -8,10 +8,10 @@ import pytest
 
 from hoist_mj.cli import main
 from hoist_mj.errors import OutputError
-from hoist_mj.params import default_config, with_overrides
+from hoist_mj.model.config_io import default_config, with_overrides
 from hoist_mj.sim import prototype_model
 
-MODELS = Path(__file__).resolve().parents[1] / "models"
+MODELS = Path(__file__).resolve().parents[2] / "models"
 #: MuJoCo's MJCF writer prints 6 significant digits, so a saved number is within
 #: 5e-6 of the built one, relative; anything beyond that is a different model.
 XML_RTOL = 5e-6

@@ -14,7 +14,7 @@ import pytest
 from plants import one_row_config  # written for the one-row plant (tests/plants.py)
 
 from hoist_mj.errors import ParameterError
-from hoist_mj.params import with_overrides
+from hoist_mj.model.config_io import with_overrides
 from hoist_mj.sim import prototype_model
 from hoist_mj.sim.modes import MAX_STEP_OMEGA, plant_modes
 

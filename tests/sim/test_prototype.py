@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from plants import one_row_config  # written for the one-row plant (tests/plants.py)
 
-from hoist_mj.params import with_overrides
+from hoist_mj.model.config_io import with_overrides
 from hoist_mj.sim import analytic, prototype, prototype_model
 from hoist_mj.sim.contact import RIM_BOUNCE_MAX_S
 from hoist_mj.studies import validate

@@ -22,10 +22,11 @@ import pytest
 
 import controllers
 from controllers import Controller
-from hoist_mj import cosim
+from hoist_mj.model.config_io import default_config, with_overrides
 from hoist_mj.model.damper_dynamics import DamperDynamicsParams, DamperLag
 from hoist_mj.model.sensors import SensorParams, Sensors
-from hoist_mj.params import default_config, with_overrides
+from hoist_mj.sim import loop
+from hoist_mj.sim.plants import make_plant
 
 pytest.importorskip("numba")
 from plants import assert_same_run  # noqa: E402
@@ -62,8 +63,8 @@ def base():
 
 
 def both(config, plant, make, **kw):
-    return (cosim.run(config, make(), plant, engine="auto", **kw),
-            cosim.run(config, make(), plant, engine="python", **kw))
+    return (loop.run(config, make(), plant, engine="auto", **kw),
+            loop.run(config, make(), plant, engine="python", **kw))
 
 
 @pytest.mark.slow
@@ -72,7 +73,7 @@ def both(config, plant, make, **kw):
 @pytest.mark.parametrize("option", OPTIONS)
 def test_compiled_engine_equals_python_with_realistic_hardware(base, kind, name, option):
     config = realistic(base, *OPTIONS[option])
-    plant = cosim.make_plant(config, kind)
+    plant = make_plant(config, kind)
     a, b = both(config, plant, lambda: controllers.make(name, config))
     assert_same_run(a, b)
     if kind == "prototype":
@@ -80,7 +81,7 @@ def test_compiled_engine_equals_python_with_realistic_hardware(base, kind, name,
             np.testing.assert_array_equal(a[sig], b[sig], err_msg=sig)
     # The option acts (the run differs from the ideal hardware's) exactly when it changes something
     # the law reads: noise on a channel the law never reads leaves the ideal run, to the bit.
-    ideal = cosim.run(base, name, cosim.make_plant(base, kind))
+    ideal = loop.run(base, name, make_plant(base, kind))
     acts = bool(CHANGES[option] & READS[name])
     assert np.array_equal(a["acc"], ideal["acc"]) != acts
 
@@ -89,7 +90,7 @@ def test_compiled_engine_equals_python_with_realistic_hardware(base, kind, name,
 def test_realistic_sensors_with_other_actuators(base, damper):
     # The lag acts on MR dampers' currents only (the loop builds it for them alone); the sensors act on any law.
     config = realistic(base, *OPTIONS["lag_and_sensors"])
-    plant = cosim.make_plant(config, "prototype")
+    plant = make_plant(config, "prototype")
     a, b = both(config, plant, lambda: controllers.make("active_skyhook", config), damper=damper)
     assert_same_run(a, b)
     for sig in b.signals:
@@ -98,18 +99,18 @@ def test_realistic_sensors_with_other_actuators(base, damper):
 
 def test_realistic_runs_report_progress_and_are_deterministic(base):
     config = realistic(base, *OPTIONS["lag_and_sensors"])
-    plant = cosim.make_plant(config, "prototype")
+    plant = make_plant(config, "prototype")
     calls_a, calls_b = [], []
-    a = cosim.run(config, "pid", plant, progress=lambda k, n: calls_a.append((k, n)))
-    again = cosim.run(config, "pid", plant)
-    cosim.run(config, "pid", plant, engine="python", progress=lambda k, n: calls_b.append((k, n)))
+    a = loop.run(config, "pid", plant, progress=lambda k, n: calls_a.append((k, n)))
+    again = loop.run(config, "pid", plant)
+    loop.run(config, "pid", plant, engine="python", progress=lambda k, n: calls_b.append((k, n)))
     assert a.meta["engine"] == "compiled" and calls_a == calls_b and calls_a[-1] == (1500, 1500)
     for sig in a.signals:
         np.testing.assert_array_equal(a[sig], again[sig])
 
 
 def test_another_seed_gives_other_noise_on_both_engines(base):
-    plant = cosim.make_plant(base, "analytic")
+    plant = make_plant(base, "analytic")
     runs = {}
     for seed in (0, 1):
         config = realistic(base, None, SensorParams.realistic(seed=seed))
@@ -132,12 +133,12 @@ def test_a_lag_or_sensors_subclass_runs_on_the_python_engine(base, monkeypatch):
             return 0.5 * super().step(command)
 
     config = realistic(base, *OPTIONS["lag_and_sensors"])
-    plant = cosim.make_plant(config, "analytic")
+    plant = make_plant(config, "analytic")
     for name, cls in (("Sensors", LouderSensors), ("DamperLag", SlowLag)):
         with monkeypatch.context() as mp:
             mp.setattr(loop, name, cls)
-            assert cosim.run(config, "pid", plant).meta["engine"] == "python"
-    assert cosim.run(config, "pid", plant).meta["engine"] == "compiled"
+            assert loop.run(config, "pid", plant).meta["engine"] == "python"
+    assert loop.run(config, "pid", plant).meta["engine"] == "compiled"
 
 
 # ----------------------------------------------------------- kernels, one tick at a time
@@ -193,5 +194,5 @@ def test_a_python_controller_with_realistic_hardware_runs_on_the_python_engine(b
             return np.full(4, 0.5)
 
     config = realistic(base, *OPTIONS["lag_and_sensors"])
-    res = cosim.run(config, Half(), cosim.make_plant(config, "analytic"))
+    res = loop.run(config, Half(), make_plant(config, "analytic"))
     assert res.meta["engine"] == "python"

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 import controllers
-from hoist_mj import cosim
 from hoist_mj.cli import main
 from hoist_mj.errors import ParameterError
 from hoist_mj.model.config_io import config_from_dict
+from hoist_mj.sim import loop
 from hoist_mj.studies import benchmark
 from hoist_mj.studies.metrics import summarize, window_mask
 
@@ -50,7 +50,7 @@ def test_heldout_numbers_reproduce_from_the_tuned_parameters(board):
         entry = lb["controllers"][name]
         for s, h in entry["heldout"].items():
             cfg = config_from_dict(scen.heldout[s])
-            res = cosim.run(cfg, controllers.make(name, cfg, **entry["tuned_params"]), plant_kind="analytic")
+            res = loop.run(cfg, controllers.make(name, cfg, **entry["tuned_params"]), plant_kind="analytic")
             m = summarize(res, cfg)
             peak = float(np.max(np.abs(res["acc"][window_mask(res.t, cfg)])))
             assert h["rms"] == pytest.approx(m["rms"], rel=1e-9) and h["max"] == pytest.approx(m["max"], rel=1e-9)

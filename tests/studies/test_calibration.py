@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 import controllers
-from hoist_mj import cosim
-from hoist_mj.params import default_config, with_overrides
+from hoist_mj.model.config_io import default_config, with_overrides
+from hoist_mj.sim import loop
 from hoist_mj.sim.batch_analytic import run_batch
 from hoist_mj.studies import calibration as C
 from hoist_mj.studies.metrics import impact_peak
@@ -40,12 +40,12 @@ def test_batch_equals_the_reference_loop(configs, controller):
     # inverse-model branch choice): 1e-9 of the peak acceleration.
     batch = run_batch(configs, controller)
     for b, cfg in enumerate(configs):
-        same = cosim.run(cfg, controller, plant_kind="analytic")
+        same = loop.run(cfg, controller, plant_kind="analytic")
         assert same.meta["engine"] == "compiled"
         np.testing.assert_array_equal(batch.acc[b], same["acc"])
         np.testing.assert_array_equal(batch.x_c[b], same["x_c"])
         assert batch.min_roller_force[b] == np.min(same["roller_force"])
-        ref = cosim.run(cfg, controller, plant_kind="analytic", engine="python")
+        ref = loop.run(cfg, controller, plant_kind="analytic", engine="python")
         scale = np.max(np.abs(ref["acc"]))
         assert np.max(np.abs(batch.acc[b] - ref["acc"])) <= 1e-9 * scale
         np.testing.assert_allclose(batch.v_c[b], ref["v_c"], rtol=0, atol=1e-9 * np.max(np.abs(ref["v_c"])))
@@ -53,7 +53,7 @@ def test_batch_equals_the_reference_loop(configs, controller):
 
 
 def _each_alone(configs, controller="fuzzy_skyhook"):
-    return [cosim.run(c, controller, plant_kind="analytic")["acc"] for c in configs]
+    return [loop.run(c, controller, plant_kind="analytic")["acc"] for c in configs]
 
 
 def test_batch_members_differing_only_in_a_second_fault_see_their_own_guides():
@@ -106,11 +106,11 @@ def test_excitation_key_names_everything_the_excitation_reads():
 
 def test_batch_controller_arguments_reach_the_controller(configs):
     tuned = run_batch(configs[:1], "fuzzy_skyhook", controller_kwargs={"v_gain": 2.0, "vr_gain": 2.0})
-    ref = cosim.run(configs[0], controllers.make("fuzzy_skyhook", configs[0], v_gain=2.0, vr_gain=2.0),
+    ref = loop.run(configs[0], controllers.make("fuzzy_skyhook", configs[0], v_gain=2.0, vr_gain=2.0),
                     plant_kind="analytic")
     assert np.max(np.abs(tuned.acc[0] - ref["acc"])) <= 1e-9 * np.max(np.abs(ref["acc"]))
     raw = run_batch(configs[:1], "pid", controller_kwargs={"filter_coefficient": None})
-    ref = cosim.run(configs[0], controllers.make("pid", configs[0], filter_coefficient=None),
+    ref = loop.run(configs[0], controllers.make("pid", configs[0], filter_coefficient=None),
                     plant_kind="analytic")
     assert np.max(np.abs(raw.acc[0] - ref["acc"])) <= 1e-9 * np.max(np.abs(ref["acc"]))
 
@@ -172,7 +172,7 @@ def test_fig8_shortened_runs_equal_full_runs():
         peaks = []
         for f in C.FIG8_FACTORS:
             c = with_overrides(cfg, {key: p0 * f, "scenario.duration": 1.2})
-            r = cosim.run(c, "none", plant_kind="analytic")
+            r = loop.run(c, "none", plant_kind="analytic")
             peaks.append(impact_peak(r.t, r["acc"], c))
         ref = math.log(peaks[1] / peaks[0]) / math.log(C.FIG8_FACTORS[1] / C.FIG8_FACTORS[0])
         assert e[name] == pytest.approx(ref, abs=1e-12)

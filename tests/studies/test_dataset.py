@@ -17,19 +17,19 @@ import pyarrow.parquet as pq
 import pytest
 from dataset_testing import SMALL_SPEC, dataset_bytes, write_spec
 
-from hoist_mj import cosim
 from hoist_mj.cli.main import main
+from hoist_mj.model.config_io import default_config
 from hoist_mj.model.faults import Bend, Step
 from hoist_mj.model.guide import fault_times
 from hoist_mj.model.params import Config
 from hoist_mj.model.sensors import SensorParams, Sensors
-from hoist_mj.params import default_config
+from hoist_mj.sim import loop
 from hoist_mj.studies.dataset import RECORD_CHANNELS, build_dataset, draw_sample, load_spec, record_channels
 from hoist_mj.studies.dataset.record import sensor_noise
 from hoist_mj.studies.dataset.spec import SCHEMA, spec_from_dict
 from hoist_mj.studies.sweep import ExecutorSpec
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_SPEC = ROOT / "examples" / "dataset.toml"
 
 
@@ -148,7 +148,7 @@ def test_the_shoe_level_acceleration_matches_the_derivative_of_the_container_vel
     cfg = default_config()
     scenario = dataclasses.replace(cfg.scenario, duration=3.0, faults=(fault,))
     config = Config(cfg.hoist, (fault,), scenario)
-    res = cosim.run(config, "passive_on")
+    res = loop.run(config, "passive_on")
     rec = record_channels(res, config)
     assert tuple(rec) == RECORD_CHANNELS
     for name, shoe in (("acc_top_m_s2", 2), ("acc_bottom_m_s2", 0)):
@@ -170,7 +170,7 @@ def test_a_step_on_guide_a_pushes_the_container_towards_b_first():
     fault = Step(side="A", position=12.0, height=0.01)
     scenario = dataclasses.replace(cfg.scenario, duration=2.0, faults=(fault,))
     config = Config(cfg.hoist, (fault,), scenario)
-    rec = record_channels(cosim.run(config, "none"), config)
+    rec = record_channels(loop.run(config, "none"), config)
     big = np.flatnonzero(np.abs(rec["acc_top_m_s2"]) > 0.2 * np.abs(rec["acc_top_m_s2"]).max())
     assert rec["acc_top_m_s2"][big[0]] > 0
 

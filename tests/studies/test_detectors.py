@@ -11,12 +11,12 @@ import pandas as pd
 import pytest
 from dataset_testing import SMALL_SPEC, write_spec
 
-from hoist_mj import cosim
 from hoist_mj.cli.main import main
+from hoist_mj.model.config_io import default_config
 from hoist_mj.model.faults import Step
 from hoist_mj.model.params import Config
 from hoist_mj.model.sensors import SensorParams
-from hoist_mj.params import default_config
+from hoist_mj.sim import loop
 from hoist_mj.studies.dataset import build_dataset, load_spec, record_channels
 from hoist_mj.studies.dataset.load import as_record, records
 from hoist_mj.studies.detectors import REGISTRY, board_markdown, check_faults, register, run_detectors, unregister
@@ -129,7 +129,7 @@ def test_a_step_gives_a_paired_candidate_where_the_rollers_meet_it(seed):
     fault = Step(side="B", position=20.0, height=0.006)
     scenario = dataclasses.replace(cfg.scenario, duration=3.0, faults=(fault,), sensors=sensors)
     config = Config(cfg.hoist, (fault,), scenario)
-    rec = record_channels(cosim.run(config, "passive_on"), config)
+    rec = record_channels(loop.run(config, "passive_on"), config)
     record = as_record({"sample_id": 0, **rec}, config)
     cands = [c for c in candidates(Prepared(record), 8.0) if c.paired]
     assert len(cands) == 1

@@ -7,9 +7,9 @@ import pytest
 from plants import one_row_config  # written for the one-row plant (tests/plants.py)
 
 import controllers
-from hoist_mj import cosim
+from hoist_mj.model.config_io import with_overrides
 from hoist_mj.model.guide import passage_time
-from hoist_mj.params import with_overrides
+from hoist_mj.sim import loop
 from hoist_mj.studies.compare import compare
 from hoist_mj.studies.metrics import acceleration_metrics, chatter, reductions, settling_time, summarize
 
@@ -70,8 +70,8 @@ def test_same_controller_on_both_plants_gives_the_same_metrics():
     cases = [("passive_on", {}, 0.03), ("skyhook", {}, 0.03), ("fuzzy_skyhook", {}, 0.04),
              ("fuzzy_skyhook", {"v_gain": 2.0, "vr_gain": 2.0}, 0.03), ("pid", {}, 0.03)]
     for name, kwargs, impact_tol in cases:
-        a = summarize(cosim.run(cfg, controllers.make(name, cfg, **kwargs), plant_kind="analytic"), cfg)
-        p = summarize(cosim.run(cfg, controllers.make(name, cfg, **kwargs), plant_kind="prototype"), cfg)
+        a = summarize(loop.run(cfg, controllers.make(name, cfg, **kwargs), plant_kind="analytic"), cfg)
+        p = summarize(loop.run(cfg, controllers.make(name, cfg, **kwargs), plant_kind="prototype"), cfg)
         for key, tol in (("rms", 0.03), ("max", 0.03), ("impact_peak", impact_tol)):
             assert p[key] == pytest.approx(a[key], rel=tol), (name, kwargs, key)
 

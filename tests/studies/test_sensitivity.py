@@ -9,7 +9,7 @@ from plants import ONE_ROW_FIT, one_row_config  # written for the one-row plant 
 
 from hoist_mj.cli import sensitivity_cmd
 from hoist_mj.errors import OutputError
-from hoist_mj.params import with_overrides
+from hoist_mj.model.config_io import with_overrides
 from hoist_mj.studies import sensitivity, sweep
 
 # 3 s covers the last shoe's passage at half the default speed (4.5 m/s: 2.8 s),

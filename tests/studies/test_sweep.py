@@ -12,10 +12,10 @@ import time
 import pytest
 from plants import ONE_ROW_FIT, one_row_config  # written for the one-row plant (tests/plants.py)
 
-from hoist_mj import cosim
 from hoist_mj.cli import sweep_cmd
 from hoist_mj.errors import OutputError
-from hoist_mj.params import config_to_dict, with_overrides
+from hoist_mj.model.config_io import config_to_dict, with_overrides
+from hoist_mj.sim import loop
 from hoist_mj.studies import sweep
 from hoist_mj.studies.metrics import summarize
 
@@ -141,7 +141,7 @@ def test_dask_local_cluster_gives_the_serial_table_to_the_last_digit(small_cases
 def test_records_hold_the_metrics_of_a_direct_run(small_cases, serial_table):
     case = small_cases[-1]
     cfg = with_overrides(SHORT, dict(case.overrides))
-    want = summarize(cosim.run(cfg, case.controller, plant_kind="analytic"), cfg)
+    want = summarize(loop.run(cfg, case.controller, plant_kind="analytic"), cfg)
     row = next(r for r in serial_table if r["key"] == case.key)
     for k in ("rms", "mean", "max", "impact_peak", "damper_energy"):
         assert float(row[k]) == want[k]  # repr round-trips: bit-identical
@@ -182,7 +182,7 @@ def test_resume_skips_done_cases_and_retry_failed_reruns_failures(tmp_path):
 _DRIVER = textwrap.dedent("""
     import sys
     from hoist_mj.studies import sweep
-    from hoist_mj.params import load_config, with_overrides
+    from hoist_mj.model.config_io import load_config, with_overrides
     if __name__ == "__main__":
         # Prototype cases of 4 s (~0.1 s each on the compiled engine): long enough to be stopped part-way.
         base = with_overrides(load_config(ONE_ROW_FIT), {"scenario.duration": 4.0})
@@ -315,7 +315,7 @@ def test_a_prototype_case_matches_a_direct_prototype_run(tmp_path):
     rec = res.records[0]
     assert rec["status"] == "ok", rec["error"]
     cfg = with_overrides(base, {"fault.height": 0.015})
-    want = summarize(cosim.run(cfg, "none", plant_kind="prototype"), cfg)
+    want = summarize(loop.run(cfg, "none", plant_kind="prototype"), cfg)
     assert rec["metrics"]["impact_peak"] == want["impact_peak"]
     assert float(sweep.read_results(tmp_path / "results.csv")[0]["impact_peak"]) == want["impact_peak"]
 

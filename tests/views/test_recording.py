@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 import rerun as rr
 
-from hoist_mj import cosim
-from hoist_mj.params import default_config, with_overrides
+from hoist_mj.model.config_io import default_config, with_overrides
+from hoist_mj.sim import loop
 from hoist_mj.views.recording import write_recording
 
 
@@ -22,7 +22,7 @@ def _rows_by_entity(path):
 
 def test_recording_holds_every_entity_with_one_sample_per_tick(tmp_path):
     cfg = with_overrides(default_config(), {"scenario.duration": 1.0})
-    runs = {name: cosim.run(cfg, name, plant_kind="analytic") for name in ("none", "skyhook")}
+    runs = {name: loop.run(cfg, name, plant_kind="analytic") for name in ("none", "skyhook")}
     path = write_recording(runs, cfg, tmp_path / "rec.rrd")
     rows = _rows_by_entity(path)
     n = cfg.scenario.n_ticks + 1
@@ -41,7 +41,7 @@ def test_recording_holds_every_entity_with_one_sample_per_tick(tmp_path):
 def test_recorded_values_are_the_true_signals(tmp_path):
     """The time series stay true whatever the 3D exaggeration."""
     cfg = with_overrides(default_config(), {"scenario.duration": 0.8})
-    res = cosim.run(cfg, "passive_on", plant_kind="analytic")
+    res = loop.run(cfg, "passive_on", plant_kind="analytic")
     path = write_recording({"passive_on": res}, cfg, tmp_path / "r.rrd", exaggeration=100.0)
     for chunk in rr.chunk.RrdReader(str(path)).stream():
         if chunk.entity_path == "/passive_on/signals/acc":
@@ -59,7 +59,7 @@ def test_recorded_values_are_the_true_signals(tmp_path):
 
 def test_bad_exaggeration_refused(tmp_path):
     cfg = with_overrides(default_config(), {"scenario.duration": 0.5})
-    res = cosim.run(cfg, "none", plant_kind="analytic")
+    res = loop.run(cfg, "none", plant_kind="analytic")
     with pytest.raises(ValueError, match="exaggeration = 0 "):
         write_recording({"none": res}, cfg, tmp_path / "r.rrd", exaggeration=0)
 
@@ -78,9 +78,10 @@ def test_render_writes_the_expected_number_of_frames(tmp_path):
     assert r.returncode == 0, r.stderr
     from PIL import Image
 
+    from hoist_mj.model.config_io import load_config
+
     # Default window: 0.3 s before first contact to the end of the 1 s run, at 10 fps.
     from hoist_mj.model.guide import first_contact_time
-    from hoist_mj.params import load_config
     c = load_config(cfg)
     t0 = max(0.0, first_contact_time(c.hoist, c.scenario) - 0.3)
     expected = len([k for k in range(0, 1001, 100) if t0 - 1e-9 <= k * 1e-3 <= 1.0])
@@ -96,9 +97,9 @@ def test_scene_model_steps_without_warnings():
 
     cfg = with_overrides(default_config(), {"scenario.duration": 1.0})
     scene = Prototype(cfg, scene=True)
-    res = cosim.run(cfg, "skyhook", scene)
+    res = loop.run(cfg, "skyhook", scene)
     assert not scene.warnings()
-    bare = cosim.run(cfg, "skyhook", plant_kind="prototype")
+    bare = loop.run(cfg, "skyhook", plant_kind="prototype")
     # Visual-only geoms (contype 0) cannot change the dynamics: identical arrays.
     np.testing.assert_array_equal(res["x_c"], bare["x_c"])
 
