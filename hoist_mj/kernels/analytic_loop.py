@@ -84,12 +84,12 @@ def excitation_terms(Gw0, Gw1, R_acc, W, E, r_acc):
 
 
 @kernel_jit(types.float64(types.int64, _A2, _A2, _A2, _A2, _A2, _A1, _A1, _A1, _A1, _A1, _A1, _A1))
-def read_out(k, A, B, S, G, W, r_acc, side, plant, x, u, obs, roller):
+def read_out(k, A, B, S, G, W, r_acc, side, dt_preload_kr_cr, x, u, obs, roller):
     """The read-outs at ``x_k`` under the forces ``u`` last set into the true observation ``obs`` and the
     four roller forces into ``roller``; returns the acceleration row's state part (``A x``)."""
     n_q = S.shape[1]
     n_x = 2 * n_q
-    dt, preload, k_r, c_r = plant[0], plant[1], plant[2], plant[3]
+    dt, preload, k_r, c_r = dt_preload_kr_cr[0], dt_preload_kr_cr[1], dt_preload_kr_cr[2], dt_preload_kr_cr[3]
     s1 = 0.0
     for j in range(n_x):
         s1 += A[n_q, j] * x[j]
@@ -145,10 +145,11 @@ def advance(k, MT, E, z, x_new):
 
 @kernel_jit(types.void(types.int64, types.int64, _A2, _A2, _A2, _A2, _A2, _A2, _A2, _A1, _A1, types.int64[::1], _A1,
                        _A1, _A1, _A2, _A3, types.int64[::1]))
-def run_ticks(k0, k1, A, B, MT, S, G, W, E, r_acc, side, chain_iw, chain_w, z, plant, scalars, per_shoe, stop):
+def run_ticks(k0, k1, A, B, MT, S, G, W, E, r_acc, side, chain_iw, chain_w, z, dt_preload_kr_cr, scalars, per_shoe,
+              stop):
     """Ticks ``k0 .. k1 - 1`` (the last tick of the run, ``scalars.shape[1] - 1``, does not advance).
 
-    ``plant = [dt, preload, k_r, c_r]``; ``z = [x; u]`` carries the state and the
+    ``dt_preload_kr_cr = [dt, preload, k_r, c_r]`` (s, N, N/m, N s/m); ``z = [x; u]`` carries the state and the
     forces last set between calls; ``W[k]`` is the excitation at tick k and
     ``E``, ``r_acc`` its terms (:func:`excitation_terms`); ``chain_iw``, ``chain_w``
     the control chain (:meth:`hoist_kernels.chain.Chain.pack`).
@@ -168,7 +169,7 @@ def run_ticks(k0, k1, A, B, MT, S, G, W, E, r_acc, side, chain_iw, chain_w, z, p
     command = chain_w[chain.W_COMMAND:chain.W_COMMAND + 4]
     force = chain_w[chain.W_FORCE:chain.W_FORCE + 4]
     for k in range(k0, k1):
-        s1 = read_out(k, A, B, S, G, W, r_acc, side, plant, x, u, obs, roller)
+        s1 = read_out(k, A, B, S, G, W, r_acc, side, dt_preload_kr_cr, x, u, obs, roller)
         scalars[0, k], scalars[1, k], scalars[2, k], scalars[3, k] = x[0], x[1], x[n_q], x[n_q + 1]
         for i in range(4):
             per_shoe[_SX, k, i] = x[2 + i]
@@ -202,11 +203,11 @@ T_SIZE = 17
 OK, REFUSED, DIVERGED = 0, 1, 2
 
 
-def table(A, B, MT, S, G, W, E, r_acc, side, plant, z, x_new, s1, last: int) -> np.ndarray:
+def table(A, B, MT, S, G, W, E, r_acc, side, dt_preload_kr_cr, z, x_new, s1, last: int) -> np.ndarray:
     """The int64 table of the arrays :func:`command_tick` steps (the caller keeps them alive and in place);
     ``x_new`` (``n_x``) and ``s1`` (5: ``A x`` of the acceleration row and the four roller forces of the tick
     observed last) are its scratch."""
-    arrays = (A, B, MT, S, G, W, E, r_acc, side, plant, z, x_new, s1)
+    arrays = (A, B, MT, S, G, W, E, r_acc, side, dt_preload_kr_cr, z, x_new, s1)
     for a in arrays:
         if a.dtype != np.float64 or not a.flags.c_contiguous:
             raise TypeError(f"analytic loop: an array of {a.dtype} {a.shape}: allowed a contiguous float64 array")

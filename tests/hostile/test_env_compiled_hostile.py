@@ -40,7 +40,7 @@ def envs(scen, request):
 
 def assert_same(envs, a, b) -> None:
     """The engines' numbers: on the prototype to the bit, on the analytic model within round-off (1e-9,
-    tests/test_env_compiled.py)."""
+    tests/envs/test_env_compiled.py)."""
     if envs["plant"] == "prototype":
         np.testing.assert_array_equal(a, b)
     else:

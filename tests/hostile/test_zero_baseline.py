@@ -18,6 +18,7 @@ from hoist_mj.studies import sweep
 from hoist_mj.studies.benchmark import load_scenarios
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("text", [NO_FAULT, ZERO_STEP])
 def test_compare_reports_reductions_against_a_zero_baseline_as_undefined(tmp_path, toml, capsys, text):
     assert main(["compare", "--config", str(toml(text)), "--plant", "analytic", "--controllers", "none,passive_on",
@@ -39,6 +40,7 @@ def test_no_false_energy_runaway_without_a_fault_on_the_prototype(toml):
     assert events["energy_runaway"] is False and events["energy_reference"] == "lift-off"
 
 
+@pytest.mark.slow
 def test_validate_without_fault_energy_checks_both_models_stay_at_rest(tmp_path, toml, capsys):
     assert main(["validate", "--config", str(toml(NO_FAULT)), "--out", str(tmp_path / "o")]) == 0
     out, err = capsys.readouterr()
@@ -57,8 +59,8 @@ def test_the_benchmark_refuses_a_scenario_without_fault_energy_by_name(toml):
 
 def test_sweep_reductions_against_a_zero_baseline_are_empty_cells(tmp_path, toml):
     cfg = load_config(toml(ZERO_STEP))
-    cases = sweep.make_cases(cfg, {"scenario.speed": [9.0]}, ["none", "passive_on"], plant="analytic")
-    res = sweep.run_sweep(cases, tmp_path / "o", sweep.ExecutorSpec(workers=1), progress=False)
+    cases = sweep.make_cases(cfg, {"scenario.speed": [9.0]}, ["none", "passive_on"], plant_kind="analytic")
+    res = sweep.run_sweep(cases, tmp_path / "o", sweep.ExecutorSpec(workers=1), show_progress=False)
     assert all(v is None for r in res.reductions.values() for v in r.values())
     rows = sweep.read_results(tmp_path / "o" / "results.csv")
     assert [r["rms_reduction_pct"] for r in rows] == ["", ""]

@@ -1,6 +1,6 @@
 """From a record to what each shoe level saw of the guides: the narrowing and the centreline, in time.
 
-The physics (docs/diagnosis.md §1 derives it; ``tests/test_diagnosis_channels.py``
+The physics (docs/diagnosis.md §1 derives it; ``tests/studies/test_diagnosis_physics.py``
 checks it on the prototype).  At one shoe level the container sits between
 two shoes, one on each guide.  In each shoe's own coordinate (``+`` into its
 guide's rollers, i.e. towards the container), with ``rho`` the roller-centre
