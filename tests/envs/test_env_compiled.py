@@ -16,9 +16,9 @@ import pytest
 
 import controllers
 from controllers import Observation
-from hoist_mj.sim import loop
 from hoist_mj.envs import SemiActiveEnv
 from hoist_mj.model.config_io import config_from_dict
+from hoist_mj.sim import loop
 
 SCENARIOS = """
 [train.step]
