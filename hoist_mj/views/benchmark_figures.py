@@ -50,3 +50,36 @@ def robustness(board: dict, path: Path) -> Path:
     ax.legend(fontsize=7, ncol=2)
     ax.grid(alpha=0.3, axis="y")
     return save_figure(fig, path)
+
+
+def seeds(agg: dict, path: Path) -> Path:
+    """Per law the held-out mean score over the tuner seeds: a min–max bar, the mean marked, the seeds as dots,
+    one bar per leaderboard (hardware); laws in the order of the first leaderboard's mean."""
+    labels = list(agg["leaderboards"])
+    first = agg["leaderboards"][labels[0]]
+    names = [n for n in first["order"] if first["laws"][n]["mean"] is not None]
+    fig, ax = plt.subplots(figsize=(8, 0.45 * len(names) + 1.6))
+    y = np.arange(len(names))
+    step = 0.7 / max(len(labels), 1)
+    for j, label in enumerate(labels):
+        b = agg["leaderboards"][label]
+        off = (j - (len(labels) - 1) / 2) * step
+        color = f"C{j}"
+        for i, n in enumerate(names):
+            law = b["laws"].get(n)
+            if law is None or law["mean"] is None:
+                continue
+            ax.plot([law["min"], law["max"]], [i + off] * 2, color=color, lw=4, alpha=0.45, solid_capstyle="butt")
+            dots = [v for v in (b["per_seed"][s].get(n) for s in b["per_seed"]) if v is not None]
+            ax.plot(dots, [i + off] * len(dots), "|", color=color, ms=7)
+            ax.plot([law["mean"]], [i + off], "o", color=color, ms=5,
+                    label=f"{label}: mean, min–max over seeds" if i == 0 else None)
+    ax.axvline(1.0, color="k", lw=0.8, ls="--")
+    ax.set_yticks(y, names, fontsize=8)
+    ax.invert_yaxis()
+    ax.set_xlabel("held-out mean score (1 = no control; lower is better)")
+    ax.set_title(f"benchmark over {len(agg['seeds'])} tuner seeds ({', '.join(map(str, agg['seeds']))}): "
+                 "min–max bar, mean dot, seeds as ticks", fontsize=10)
+    ax.legend(fontsize=8, loc="lower right")
+    ax.grid(alpha=0.3, axis="x")
+    return save_figure(fig, path)
