@@ -80,6 +80,6 @@ def seeds(agg: dict, path: Path) -> Path:
     ax.set_xlabel("held-out mean score (1 = no control; lower is better)")
     ax.set_title(f"benchmark over {len(agg['seeds'])} tuner seeds ({', '.join(map(str, agg['seeds']))}): "
                  "min–max bar, mean dot, seeds as ticks", fontsize=10)
-    ax.legend(fontsize=8, loc="lower right")
+    ax.legend(fontsize=8, loc="upper right")  # the best laws sit left, no control at the bottom
     ax.grid(alpha=0.3, axis="x")
     return save_figure(fig, path)
