@@ -215,3 +215,11 @@ def test_ctrl_c_leaves_the_finished_seeds_valid_and_a_rerun_resumes(tmp_path, mo
     board0 = _board(tmp_path / "o" / "seed_0", "ideal")
     assert board0["evaluations"]["run"] == 0  # seed 0 entirely from its store
     assert json.loads((tmp_path / "o" / "seeds.json").read_text())["seeds"] == [0, 1]
+
+
+def test_json_prints_the_aggregate_as_strict_json(seeded, capsys):
+    out, scen = seeded
+    capsys.readouterr()
+    assert _run(out / "o", scen, "--seeds", "0,3", "--json") == 0
+    agg = json.loads(capsys.readouterr().out, parse_constant=lambda c: pytest.fail(f"non-strict JSON token {c}"))
+    assert agg["seeds"] == [0, 3] and set(agg["leaderboards"]) == {"ideal", "realistic"}
