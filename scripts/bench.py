@@ -320,7 +320,7 @@ def bench_env(cfg: Config, repeat: int) -> dict:
     made = _bench_env(cfg, made=True)
     real = _bench_env(cfg, hardware="realistic")
     slow = _bench_env(cfg, engine="python")
-    analytic = _bench_env(cfg, plant="analytic")
+    analytic = _bench_env(cfg, plant_kind="analytic")
     plant = cosim.make_plant(cfg, "prototype")
     m, d = plant.model, plant.data
     steps = cfg.scenario.n_ticks * cfg.scenario.substeps

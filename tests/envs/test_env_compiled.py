@@ -193,7 +193,7 @@ def test_an_analytic_divergence_terminates_both_engines_with_the_plants_message(
     the Python plant reads it from its sampled excitation, the compiled one from the excitation's terms."""
     runs = []
     for engine in ("auto", "python"):
-        env = SemiActiveEnv(scenarios=scen, plant="analytic", engine=engine)
+        env = SemiActiveEnv(scenarios=scen, plant_kind="analytic", engine=engine)
         env.reset(seed=0, options={"scenario": "step"})
         if engine == "auto":
             env._ep.ticks._inputs["E"][699, 0] = np.nan  # E[k] = Gw0 w_k + Gw1 w_(k+1): w_700 enters at k = 699

@@ -115,7 +115,7 @@ def test_the_returned_arrays_are_the_callers(envs):
 
 @pytest.mark.parametrize("engine", ENGINES)
 def test_stepping_after_the_end_or_before_a_reset_is_refused(scen, engine):
-    env = SemiActiveEnv(scenarios=scen, plant="analytic", engine=engine)
+    env = SemiActiveEnv(scenarios=scen, plant_kind="analytic", engine=engine)
     with pytest.raises(ParameterError, match=r"call reset\(\) first"):
         env.step(np.zeros(4))
     env.reset(seed=0)
@@ -155,7 +155,7 @@ def test_a_bad_engine_is_refused_in_one_line(scen):
     for engine in ("compiled", "numba", None, 1):
         with pytest.raises(ParameterError, match=r"SemiActiveEnv.engine = .* is invalid: allowed one of 'auto', "
                                                  r"'python'"):
-            SemiActiveEnv(scenarios=scen, plant="analytic", engine=engine)
+            SemiActiveEnv(scenarios=scen, plant_kind="analytic", engine=engine)
 
 
 def test_a_plant_without_a_compiled_form_steps_in_python(scen, monkeypatch):
@@ -168,10 +168,10 @@ def test_a_plant_without_a_compiled_form_steps_in_python(scen, monkeypatch):
         def advance(self) -> None:
             super().advance()
 
-    compiled = SemiActiveEnv(scenarios=scen, plant="analytic")
+    compiled = SemiActiveEnv(scenarios=scen, plant_kind="analytic")
     oa, ia = compiled.reset(seed=0)  # (the plant is built at the first reset)
     monkeypatch.setitem(plants._FACTORIES, "analytic", Mine)
-    mine = SemiActiveEnv(scenarios=scen, plant="analytic")
+    mine = SemiActiveEnv(scenarios=scen, plant_kind="analytic")
     ob, ib = mine.reset(seed=0)
     assert ia["engine"] == "compiled" and ib["engine"] == "python" and isinstance(mine._ep.plant, Mine)
     rng = np.random.default_rng(1)
