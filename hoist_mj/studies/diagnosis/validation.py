@@ -13,7 +13,7 @@ Prototype runs are the expensive part (seconds each, on the Python engine the
 realistic chain needs): each record is cached under ``cache_dir`` keyed on the
 content of its inputs (the true config as TOML, the controller, and the
 simulation code: ``hoist_mj/model``, ``hoist_mj/sim``, ``hoist_mj/kernels``,
-``controllers``, ``models``), so a rerun after a change to the estimator
+``hoist_kernels`` (the compiled engine realistic runs go through), ``controllers``, ``models``), so a rerun after a change to the estimator
 reuses every record, and a change to the prototype reruns them all.
 """
 
@@ -35,7 +35,7 @@ from hoist_mj.studies.diagnosis.shafts import LOCAL_KINDS, Shaft, ShaftSpec, dra
 
 #: Folders whose source makes a record (the estimator's own code is not among them).
 SIMULATION_SOURCES = (("hoist_mj/model", "*.py"), ("hoist_mj/sim", "*.py"), ("hoist_mj/kernels", "*.py"),
-                      ("controllers", "*.py"), ("models", "*.xml"))
+                      ("hoist_kernels", "*.py"), ("controllers", "*.py"), ("models", "*.xml"))
 DEFAULT_CACHE = Path("out/diagnosis_cache")
 #: Bumped when what a cached record holds changes (its columns, how they are made from a run).
 RECORD_FORMAT = 1
