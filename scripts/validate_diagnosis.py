@@ -2,7 +2,7 @@
 """Rerun the diagnosis validation of docs/diagnosis.md: prototype records, the plant off by 10 %, the tables.
 
     python scripts/validate_diagnosis.py [--shafts N] [--first-seed S] [--identify-trips K] [--cache DIR]
-                                         [--write-doc] [--json]
+                                         [--workers W] [--write-doc] [--json]
 
 Draws ``N`` shafts (seeds ``S`` ...; the default 1000 onwards were never looked at while the estimator was
 developed, on seeds 0-23), runs each on the MuJoCo prototype with the realistic chain (records cached by
@@ -147,6 +147,8 @@ def main() -> None:
     p.add_argument("--first-seed", type=int, default=1000)
     p.add_argument("--identify-trips", type=int, default=6)
     p.add_argument("--cache", default=str(ROOT / "out" / "diagnosis_cache"))
+    p.add_argument("--workers", type=int, default=1,
+                   help="processes for the shafts (the numbers are the same; the wall times per shaft are not)")
     p.add_argument("--write-doc", action="store_true")
     p.add_argument("--json", action="store_true")
     args = p.parse_args()
@@ -158,7 +160,7 @@ def main() -> None:
     def say(msg):
         print(msg, file=sys.stderr, flush=True)
 
-    v = run_validation(args.shafts, args.first_seed, cache_dir=Path(args.cache), progress=say)
+    v = run_validation(args.shafts, args.first_seed, cache_dir=Path(args.cache), progress=say, workers=args.workers)
     ident = (run_identify_validation(args.identify_trips, args.first_seed, cache_dir=Path(args.cache), progress=say)
              if args.identify_trips else None)
     text = tables(v, ident)

@@ -9,12 +9,13 @@ reads that record on the *nominal* plant (mass and roller stiffness off by
 the shaft's true faults (:mod:`hoist_mj.studies.diagnosis.scoring`).  The
 estimator never sees a record from the analytic model it inverts.
 
-Prototype runs are the expensive part (seconds each, on the Python engine the
-realistic chain needs): each record is cached under ``cache_dir`` keyed on the
-content of its inputs (the true config as TOML, the controller, and the
-simulation code: ``hoist_mj/model``, ``hoist_mj/sim``, ``hoist_mj/kernels``,
-``hoist_kernels`` (the compiled engine realistic runs go through), ``controllers``, ``models``), so a rerun after a change to the estimator
-reuses every record, and a change to the prototype reruns them all.
+Prototype runs are the expensive part (seconds each): each record is cached
+under ``cache_dir`` keyed on the content of its inputs (the true config as
+TOML, the controller, and the simulation code: ``hoist_mj/model``,
+``hoist_mj/sim``, ``hoist_mj/kernels``, ``hoist_kernels`` (the compiled engine
+realistic runs go through), ``controllers``, ``models``), so a rerun after a
+change to the estimator reuses every record, and a change to the prototype
+reruns them all.
 """
 
 from __future__ import annotations
@@ -87,39 +88,63 @@ def _mode_kwargs(mode: str) -> dict:
     return {"use_strokes": mode == "strokes"}
 
 
+def _validate_shaft(seed: int, spec: ShaftSpec, cache_dir: Path, modes: tuple[str, ...]):
+    """One shaft: its record (cached), its diagnosis in every mode; ``(info, {mode: row}, {mode: seconds})``."""
+    from hoist_mj.studies.diagnosis.estimator import diagnose
+
+    shaft = draw_shaft(seed, spec)
+    rec, meta = shaft_record(shaft, cache_dir)
+    info = {"seed": seed, "controller": shaft.controller, "truth": [f.as_table() for f in shaft.faults],
+            "mass_factor": shaft.mass_factor,
+            "k_r_factor": shaft.k_r_factor, "faults": len(shaft.faults),
+            "speed_m_s": shaft.true.scenario.speed, "irregularity_rms_m": list(shaft.irregularity_rms),
+            "contact_lost": bool(meta["events"]["contact_lost"]), "record_wall_time_s": meta["wall_time_s"]}
+    rows, timing = {}, {}
+    for mode in modes:
+        t0 = time.perf_counter()
+        d = diagnose(rec if mode == "strokes" else rec.without("strokes"), shaft.nominal, **_mode_kwargs(mode))
+        timing[mode] = time.perf_counter() - t0
+        rows[mode] = {"truth": shaft.faults, "found": d.faults, "seed": seed, "contact_lost": info["contact_lost"]}
+        info[f"scale_{mode}"] = d.scale["r"]
+        info[f"found_{mode}"] = [f.as_dict() for f in d.faults]
+    return info, rows, timing
+
+
 def run_validation(n_shafts: int, first_seed: int = 0, spec: ShaftSpec | None = None,
                    cache_dir: Path = DEFAULT_CACHE, modes: tuple[str, ...] = ("strokes", "accelerations"),
-                   progress: Callable[[str], None] | None = None) -> dict:
+                   progress: Callable[[str], None] | None = None, workers: int = 1) -> dict:
     """Draw ``n_shafts`` shafts (seeds ``first_seed ...``), diagnose each record in every mode, score.
 
+    ``workers`` > 1 runs the shafts in that many processes (the results are the same, in seed order).
     Returns ``{"shafts": [...], "modes": {mode: summary}, ...}`` (JSON-able; see ``scoring.summarise``).
     """
-    from hoist_mj.studies.diagnosis.estimator import diagnose
     from hoist_mj.studies.diagnosis.scoring import summarise
 
     spec = spec or ShaftSpec()
     per_mode: dict[str, list] = {m: [] for m in modes}
     shafts_info = []
     timing: dict[str, list] = {m: [] for m in modes}
-    for seed in range(first_seed, first_seed + n_shafts):
-        shaft = draw_shaft(seed, spec)
-        rec, meta = shaft_record(shaft, cache_dir)
-        info = {"seed": seed, "controller": shaft.controller, "truth": [f.as_table() for f in shaft.faults],
-                "mass_factor": shaft.mass_factor,
-                "k_r_factor": shaft.k_r_factor, "faults": len(shaft.faults),
-                "speed_m_s": shaft.true.scenario.speed, "irregularity_rms_m": list(shaft.irregularity_rms),
-                "contact_lost": bool(meta["events"]["contact_lost"]), "record_wall_time_s": meta["wall_time_s"]}
-        for mode in modes:
-            t0 = time.perf_counter()
-            d = diagnose(rec if mode == "strokes" else rec.without("strokes"), shaft.nominal, **_mode_kwargs(mode))
-            timing[mode].append(time.perf_counter() - t0)
-            per_mode[mode].append({"truth": shaft.faults, "found": d.faults, "seed": seed,
-                                   "contact_lost": info["contact_lost"]})
-            info[f"scale_{mode}"] = d.scale["r"]
-            info[f"found_{mode}"] = [f.as_dict() for f in d.faults]
-        shafts_info.append(info)
-        if progress:
-            progress(f"shaft {seed}: {shaft.controller}, {len(shaft.faults)} faults")
+    seeds = range(first_seed, first_seed + n_shafts)
+    if workers > 1:
+        from concurrent.futures import ProcessPoolExecutor
+
+        pool = ProcessPoolExecutor(workers)
+        results = pool.map(_validate_shaft, seeds, [spec] * n_shafts, [Path(cache_dir)] * n_shafts,
+                           [modes] * n_shafts)
+    else:
+        pool = None
+        results = (_validate_shaft(seed, spec, Path(cache_dir), modes) for seed in seeds)
+    try:
+        for info, rows, secs in results:
+            for mode in modes:
+                per_mode[mode].append(rows[mode])
+                timing[mode].append(secs[mode])
+            shafts_info.append(info)
+            if progress:
+                progress(f"shaft {info['seed']}: {info['controller']}, {info['faults']} faults")
+    finally:
+        if pool is not None:
+            pool.shutdown(cancel_futures=True)
     out = {"n_shafts": n_shafts, "first_seed": first_seed, "spec": _spec_dict(spec), "shafts": shafts_info,
            "modes": {}, "simulation_code": simulation_code_version()}
     for mode in modes:
