@@ -54,9 +54,20 @@ def _config_and_motion(config_path):
 def _dampers_arg(p) -> None:
     from hoist_mj.studies.diagnosis.channels import DAMPER_ASSUMPTIONS
 
-    p.add_argument("--dampers", default="none", choices=tuple(DAMPER_ASSUMPTIONS),
+    p.add_argument("--dampers", default=None, choices=tuple(DAMPER_ASSUMPTIONS),
                    help="how the dampers acted when the record has no current columns: none (no damper fitted, "
                         "the default), passive_off (held at 0 A), passive_on (held at 1 A)")
+
+
+def _dampers(args, rec) -> tuple[str, list[str]]:
+    """The damper assumption, and a warning when a record without currents is read on the default one."""
+    if args.dampers is not None:
+        return args.dampers, []
+    if rec.has_currents:
+        return "none", []
+    return "none", [f"{rec.source}: no current columns and no --dampers: the dampers are taken as not fitted "
+                    f"(--dampers none); if the hoist has MR dampers, give the current_1_A ... current_4_A columns "
+                    f"or --dampers passive_off / passive_on, else the forces read from the strokes are wrong"]
 
 
 def add_diagnose_arguments(p) -> None:
@@ -92,8 +103,10 @@ def cmd_diagnose(args) -> int:
     out = check_out_dir(args.out, "--out")
     t0 = time.perf_counter()
     rec = read_record(args.record, cfg.hoist, cfg.scenario, motion_given)
-    d = diagnose(rec, cfg, dampers=args.dampers, use_strokes=not args.accelerations_only,
+    dampers, damper_warnings = _dampers(args, rec)
+    d = diagnose(rec, cfg, dampers=dampers, use_strokes=not args.accelerations_only,
                  calibrate=not args.keep_k_r)
+    d.warnings = damper_warnings + list(d.warnings)
     heights = record_heights(rec, cfg)
     speeds = np.gradient(heights, rec.dt)
     d.faults = rate(d.faults, cfg, heights, speeds)
@@ -103,7 +116,7 @@ def cmd_diagnose(args) -> int:
     fcfg, refused, motion_error = faults_config(rec, cfg, d.faults, k_r=k_r)
     fit, model = {}, None
     if not args.no_resimulate:
-        _, model = resimulate(rec, fcfg, dampers=args.dampers)
+        _, model = resimulate(rec, fcfg, dampers=dampers)
         fit = fit_report(rec, model)
     wall = time.perf_counter() - t0
     header = _faults_header(args, rec, cfg, k_r, refused, motion_error)
@@ -115,7 +128,7 @@ def cmd_diagnose(args) -> int:
              "figure": diagnosis_figure(out / "diagnosis.png", heights, cfg.hoist.l_h2, rec, model, d,
                                         title=f"hoist-mj diagnose {Path(args.record).name}")}
     doc = _diagnosis_doc(args, rec, cfg, d, k_r, refused, motion_error, fit, wall, files,
-                         maintenance_list(d.faults))
+                         maintenance_list(d.faults), dampers)
     files["json"] = write_json(out / "diagnosis.json", doc)
     doc["files"]["json"] = str(files["json"])
     for w in doc["warnings"]:
@@ -154,10 +167,10 @@ def _write_profile(path: Path, profile: dict) -> Path:
     return write_text(path, "\n".join(lines) + "\n")
 
 
-def _diagnosis_doc(args, rec, cfg, d, k_r, refused, motion_error, fit, wall, files, maintenance) -> dict:
+def _diagnosis_doc(args, rec, cfg, d, k_r, refused, motion_error, fit, wall, files, maintenance, dampers) -> dict:
     return {
         "record": str(args.record), "samples": rec.n, "rate_hz": rec.rate_hz, "duration_s": rec.duration,
-        "has_strokes": d.has_strokes, "has_currents": rec.has_currents, "dampers": args.dampers,
+        "has_strokes": d.has_strokes, "has_currents": rec.has_currents, "dampers": dampers,
         "stretch_m": list(d.stretch),
         "plant": {"config": args.config, "k_r_config_n_per_m": cfg.hoist.k_r, "k_r_used_n_per_m": k_r or cfg.hoist.k_r,
                   "scale": d.scale},
@@ -200,6 +213,23 @@ def _print_diagnosis(doc: dict) -> None:
 
 
 # --------------------------------------------------------------------------- identify
+#: A fitted value whose 1-sigma uncertainty exceeds this fraction of it is reported as not determined.
+UNDETERMINED = 0.25
+
+
+def _undetermined(params: dict) -> list[str]:
+    """A warning per parameter the record does not determine (its sigma over a quarter of its value, or
+    stopped at the search bound)."""
+    out = []
+    for p, v in params.items():
+        rel = v["sigma"] / abs(v["value"]) if v["value"] else math.inf
+        if v["at_bound"] or not math.isfinite(rel) or rel > UNDETERMINED:
+            why = "stopped at the search bound" if v["at_bound"] else f"1-sigma {100 * rel:.0f} % of the value"
+            out.append(f"{p} = {v['value']:.6g} {v['unit']} is not determined by this record ({why}): fit fewer "
+                       f"parameters, or give a record with more of the faults' passages (docs/diagnosis.md)")
+    return out
+
+
 def cmd_identify(args) -> int:
     from hoist_mj.model.config_io import config_to_toml, load_config
     from hoist_mj.model.record import read_record
@@ -213,8 +243,9 @@ def cmd_identify(args) -> int:
                              f"([[faults]] tables)")
     out = check_out_dir(args.out, "--out")
     rec = read_record(args.record, cfg.hoist, cfg.scenario, motion_given)
+    dampers, damper_warnings = _dampers(args, rec)
     t0 = time.perf_counter()
-    res = identify(rec, cfg, known.faults, params, dampers=args.dampers)
+    res = identify(rec, cfg, known.faults, params, dampers=dampers)
     wall = time.perf_counter() - t0
     header = (f"# The plant identified by hoist-mj identify from {args.record} with the faults of {args.faults}:\n"
               f"# fitted {', '.join(params)}; the rest as {args.config or 'the built-in default'}.\n"
@@ -223,7 +254,8 @@ def cmd_identify(args) -> int:
     doc = {"record": str(args.record), "faults_file": str(args.faults), "config": args.config,
            "params": res["params"], "residual": res["residual"], "residual_start": res["residual_start"],
            "evaluations": res["evaluations"], "converged": res["converged"], "optimizer": res["message"],
-           "motion_fit_error_m": res["motion_error_m"], "wall_time_s": wall, "warnings": list(rec.warnings)}
+           "motion_fit_error_m": res["motion_error_m"], "wall_time_s": wall,
+           "warnings": damper_warnings + list(rec.warnings) + _undetermined(res["params"])}
     files["json"] = out / "identify.json"
     doc["files"] = {k: str(v) for k, v in files.items()}
     write_json(files["json"], doc)

@@ -141,6 +141,8 @@ def cmd_simulate(args) -> int:
     diagnose_cmd.write_run_record(record, res, cfg)
     m = summarize(res, cfg)
     m["warnings"] = run_warnings(res.meta)
+    if record is not None:
+        m["record"] = str(record)
     write_json(out / f"{name}_metrics.json", m)
     if rerun:
         from hoist_mj.views.recording import write_recording
@@ -151,7 +153,8 @@ def cmd_simulate(args) -> int:
         return status
     print(f"{name} on the {args.plant} plant: RMS {m['rms']:.4f}, mean {m['mean']:.4f}, max {m['max']:.4f} m/s^2 "
           f"(impact peak {m['impact_peak']:.4f} m/s^2)")
-    print(f"Wrote {out}/{name}.npz, {name}.csv, {name}_metrics.json" + (f" and {args.rerun}" if args.rerun else ""))
+    print(f"Wrote {out}/{name}.npz, {name}.csv, {name}_metrics.json" + (f" and {args.rerun}" if args.rerun else "")
+          + (f"; the record {record}" if record is not None else ""))
     return status
 
 
@@ -352,9 +355,10 @@ def cmd_survey(args) -> int:
 
     doc = survey.doc
     doc["files"].append(str(plot(survey.table, names, cfg, Path(args.out) / "survey.png", title)))
+    status = _warn(args, doc["warnings"])
     if args.json:
         print(_dump(doc))
-        return 0
+        return status
     print(f"Peak lateral acceleration per {args.bin:g} m of shaft ({args.plant} plant):")
     print(f"  {'controller':16s} {'acceptable m':>12s} {'poor m':>7s} {'critical m':>10s}  worst (m/s^2 at m)  "
           f"peak roller force  run time")
@@ -364,11 +368,12 @@ def cmd_survey(args) -> int:
               f"{c['worst_peak_acc_m_s2']:7.3f} at {c['worst_position_m']:6.1f}  {c['peak_roller_force_n']:10.0f} N"
               f"  {c['wall_time_s']:7.1f} s")
     print(f"Wrote {args.out}/survey.csv, survey.png, survey.json")
-    return 0
+    return status
 
 
 def _survey_args(p) -> None:
     _plant_arg(p)
+    _strict_arg(p)
     p.add_argument("--controllers", metavar="A,B,...", help="comma-separated (default: none,fuzzy_skyhook)")
     p.add_argument("--bin", type=float, default=1.0, help="length of shaft per survey point, m (default 1)")
 

@@ -72,6 +72,12 @@ ACC_IMPLAUSIBLE_HIGH = 2.0 * 9.80665
 #: in g, or in km/s^2): a MEMS accelerometer's own noise at 1 kHz is ~0.02 m/s^2 RMS and a guided
 #: container's ride is rarely below 0.005 m/s^2.
 ACC_IMPLAUSIBLE_LOW = 5e-4
+#: Largest |acceleration| (m/s^2) read at all: beyond it no unit makes a container's acceleration of it
+#: (a record in mm/s^2 peaks near 1e3-1e4; 1e6 is a corrupt or mislabelled column).
+ACC_ABSURD = 1.0e6
+#: Fastest rise (m/s) a position_m column may show: the fastest mine hoists run at 18-20 m/s; a column in
+#: mm or cm rises at thousands.
+MAX_HOIST_SPEED = 50.0
 #: Largest |position_m - the config's motion| (m) accepted when the config states a motion.
 POSITION_TOLERANCE = 0.1
 #: How far (m) a rising trip's position may fall back below its highest value so far (encoder jitter).
@@ -162,12 +168,21 @@ class Record:
 
 # --------------------------------------------------------------------------- reading
 def _suggest(name: str) -> str:
-    close = difflib.get_close_matches(name, COLUMNS, n=1, cutoff=0.6)
-    return f" (did you mean {close[0]!r}?)" if close else ""
+    lower = {c.lower(): c for c in COLUMNS}
+    close = difflib.get_close_matches(name.strip().strip('"').lower(), list(lower), n=1, cutoff=0.6)
+    return f" (did you mean {lower[close[0]]!r}?)" if close else ""
 
 
 def _header(line: str, where: str) -> list[str]:
+    if line.lstrip().startswith("#"):
+        raise ParameterError(f"{where}: the first line is a comment ({line.strip()[:40]!r}): allowed the header "
+                             f"naming the columns as the first line, e.g. {TIME},{ACC_TOP},{ACC_BOTTOM}")
     names = [c.strip() for c in line.split(",")]
+    if len(names) == 1:
+        for sep, label in ((";", "semicolons"), ("\t", "tabs")):
+            if sep in names[0]:
+                raise ParameterError(f"{where}: the header is separated by {label}, not commas: allowed a CSV file "
+                                     f"with ',' between values and '.' as the decimal point (docs/record.md)")
     if not any(names):
         raise ParameterError(f"{where}: the first line is empty: allowed a header naming the columns, e.g. "
                              f"{TIME},{ACC_TOP},{ACC_BOTTOM}")
@@ -299,8 +314,9 @@ def check_record(rec: Record, hoist=None, scenario=None, motion_given: bool = Fa
     period = float(np.median(dt))
     rate = 1.0 / period
     if rate < MIN_RATE_HZ * (1 - 1e-9):
+        hint = (f"; is {TIME} in seconds (not milliseconds)?" if 1000.0 * rate >= MIN_RATE_HZ else "")
         raise ParameterError(f"{where}: sampled at {rate:.4g} Hz: allowed a rate of at least {MIN_RATE_HZ:g} Hz "
-                             f"(a guide joint passes in a few ms)")
+                             f"(a guide joint passes in a few ms){hint}")
     jitter = np.abs(dt - period) / period
     if jitter.max() > RATE_JITTER:
         k = int(np.argmax(jitter))
@@ -310,7 +326,12 @@ def check_record(rec: Record, hoist=None, scenario=None, motion_given: bool = Fa
     warnings = []
     for name, acc in ((ACC_TOP, rec.acc_top), (ACC_BOTTOM, rec.acc_bottom)):
         peak = float(np.max(np.abs(acc)))
-        rms = float(np.sqrt(np.mean((acc - acc.mean()) ** 2)))
+        if peak > ACC_ABSURD:
+            k = int(np.argmax(np.abs(acc)))
+            raise ParameterError(f"{where}: row {k + 2}, column {name!r} = {float(acc[k]):.4g} m/s^2: allowed a "
+                                 f"container's lateral acceleration in m/s^2 (below {ACC_ABSURD:g}; 2 g is already "
+                                 f"implausible)")
+        rms = float(np.std(acc))
         if peak > ACC_IMPLAUSIBLE_HIGH:
             warnings.append(f"{where}: {name} peaks at {peak:.4g} m/s^2 ({peak / 9.80665:.3g} g): implausible for a "
                             f"container's lateral acceleration; is the column in m/s^2 (not mm/s^2 or cm/s^2)?")
@@ -331,6 +352,12 @@ def check_record(rec: Record, hoist=None, scenario=None, motion_given: bool = Fa
             k, j = divmod(int(big[0]), 4)
             raise ParameterError(f"{where}: row {k + 2}, column {STROKES[j]!r} = {float(rec.strokes[k, j]):g} m: "
                                  f"beyond the shoe's travel ({limit:g} m); allowed buffer deflections in metres")
+        for j, name in enumerate(STROKES):
+            if np.ptp(rec.strokes[:, j]) == 0.0:
+                warnings.append(f"{where}: {name} is constant ({float(rec.strokes[0, j]):g} m over the whole "
+                                f"record): a dead or unlogged stroke sensor? The guides' sides and the tyre "
+                                f"stiffness read from the strokes are then wrong (diagnose --accelerations-only "
+                                f"ignores them)")
     if rec.position is not None:
         back = np.flatnonzero(np.maximum.accumulate(rec.position) - rec.position > POSITION_JITTER)
         if back.size:
@@ -338,6 +365,13 @@ def check_record(rec: Record, hoist=None, scenario=None, motion_given: bool = Fa
             raise ParameterError(f"{where}: {POSITION} goes down at row {k + 2} ({float(rec.position[k]):.6g} m after "
                                  f"{np.max(rec.position[:k]):.6g} m): allowed a rising trip (the project's hoisting "
                                  f"cycles rise), within {1e3 * POSITION_JITTER:g} mm of encoder jitter")
+        # The speed over 0.1 s (an encoder's counts may come in steps of a few mm).
+        w = min(max(1, round(0.1 / period)), rec.n - 1)
+        rise = (rec.position[w:] - rec.position[:-w]) / (rec.time[w:] - rec.time[:-w])
+        k = int(np.argmax(rise))
+        if rise[k] > MAX_HOIST_SPEED:
+            raise ParameterError(f"{where}: {POSITION} rises at {rise[k]:.4g} m/s at row {k + 2}: allowed a hoist's "
+                                 f"speed (up to {MAX_HOIST_SPEED:g} m/s); is the column in metres (not mm or cm)?")
     if hoist is not None:
         positions = rec.position
         if positions is None and scenario is not None:

@@ -38,6 +38,10 @@ MIN_SIGNIFICANCE = 8.0
 MAX_PER_100M = 40
 #: Refit sweeps after the search.
 REFIT_SWEEPS = 1
+#: Lowest rate (Hz) at which open joints are searched for with the validated knock detector (1 kHz records).
+GAP_RATE_HZ = 1000.0
+#: How far (fraction) the plant's scale read from the record may be from 1 before it is doubted (a warning).
+SCALE_DOUBT = {"strokes": 0.2, "accelerations": 0.3}
 #: Irregularity bins (m).
 IRREGULARITY_BIN = 10.0
 
@@ -70,6 +74,11 @@ def _diagnose(record: Record, config: Config, dampers: str, use_strokes: bool, c
     pos = positions_of(record, config)
     ch = build_channels(record, hoist, config.scenario.damper, pos, dampers=dampers, use_strokes=use_strokes)
     scale = estimate_scale(ch) if calibrate else {"r": 1.0, "se": float("nan"), "used": False}
+    warnings = list(record.warnings) + _plant_warnings(record, ch, scale)
+    if find_gaps and record.rate_hz < 0.99 * GAP_RATE_HZ:
+        warnings.append(f"{record.source}: sampled at {record.rate_hz:.4g} Hz: open joints are found from a knock "
+                        f"of 1-3 samples at {GAP_RATE_HZ:g} Hz; below that rate they may go unreported (the "
+                        f"example's 30 mm joint is missed at 200 and 500 Hz); the other faults are not affected")
     scale["meaning"] = ("k_r(assumed) / k_r(record)" if ch.has_strokes else "mass(record) / mass(assumed), roughly")
     fitter = Fitter(ch, hoist.roller_radius, r=scale["r"])
     lo, hi = _stretch(ch, hoist)
@@ -96,7 +105,31 @@ def _diagnose(record: Record, config: Config, dampers: str, use_strokes: bool, c
     noise = {k: float(v) for k, v in fitter.sigma.items()}
     return Diagnosis(faults=faults, profile=profile, irregularity=irregularity, scale=scale,
                      has_strokes=ch.has_strokes, stretch=(lo, hi), noise=noise,
-                     warnings=list(record.warnings))
+                     warnings=warnings)
+
+
+def _plant_warnings(record: Record, ch, scale: dict) -> list[str]:
+    """Doubts about the heights and the plant the diagnosis was given, from the record itself: the two shoe
+    levels must see the same guide at the same heights, and the plant's scale must be near 1."""
+    from hoist_mj.studies.diagnosis.scale import AGREE_MIN, BOUNDS, level_agreement
+
+    out = []
+    agree = level_agreement(ch)
+    if agree["judged"] and agree["correlation"] < AGREE_MIN:
+        where = "position_m" if record.position is not None else "the config's hoisting cycle ([scenario])"
+        out.append(f"{record.source}: the two shoe levels do not see the same guide at the same heights "
+                   f"(correlation {agree['correlation']:.2f} over {agree['common_m']:.0f} m, allowed >= "
+                   f"{AGREE_MIN:g}): are the heights from {where} the trip's? The faults found are doubtful")
+    raw = scale.get("raw")
+    # Measured on the validation shafts (the plant off by 10 %): 0.89-1.12 with strokes, 0.85-1.19 without.
+    doubt = SCALE_DOUBT["strokes" if ch.has_strokes else "accelerations"]
+    if raw is not None and math.isfinite(raw) and (abs(raw - 1.0) > doubt):
+        what = "tyre stiffness k_r" if ch.has_strokes else "mass"
+        kept = "" if scale.get("used") else f" (outside {BOUNDS[0]:g}-{BOUNDS[1]:g}: not used)"
+        out.append(f"{record.source}: the plant's scale read from the record is {raw:.3f}{kept}: the config's "
+                   f"{what} is more than {100 * doubt:.0f} % off the trip's, or the dampers were not as assumed "
+                   f"(currents, --dampers)")
+    return out
 
 
 def _stretch(ch, hoist) -> tuple[float, float]:

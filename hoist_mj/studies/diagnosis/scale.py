@@ -73,3 +73,45 @@ def estimate_scale(ch: Channels) -> dict:
     r = float(coef[0])
     used = BOUNDS[0] <= r <= BOUNDS[1]
     return {"r": r if used else 1.0, "se": se, "common_m": float(hi - lo), "used": used, "raw": r}
+
+
+#: Waves longer than this (m, Gaussian sigma) are taken out before the levels are compared (the integrated
+#: accelerometers' drift, the long background).
+AGREE_HIGHPASS_M = 2.0
+#: Below this correlation of the two levels' short-wave profiles the heights are doubted.  Measured: 0.88-1.00
+#: on 20 validation shafts (seeds 1000-1019, with and without strokes) and the example; 0.61-0.69 with the
+#: example's cruise speed stated 6 m/s instead of 9, -0.14 with a constant speed for its trapezoid cycle.
+AGREE_MIN = 0.75
+#: Only a guide with features says anything: both levels' short-wave RMS (m) must exceed this (a record of
+#: sensor noise alone gives 35-70 micrometres and a correlation near 0).
+AGREE_MIN_RMS = 2e-4
+
+
+def level_agreement(ch: Channels) -> dict:
+    """How well the two shoe levels see the same guide at the same heights: the correlation of their shape
+    channels (the narrowing with strokes, the centreline without) on one grid, long waves removed.
+    ``{"correlation", "rms_m": (top, bottom), "common_m", "judged"}``; ``judged`` is False when the common
+    stretch is under 5 m or a level's profile is below :data:`AGREE_MIN_RMS` (nothing to compare)."""
+    moving = ch.speed > 0.3
+    out = {"correlation": float("nan"), "rms_m": (0.0, 0.0), "common_m": 0.0, "judged": False}
+    if moving.sum() < 10:
+        return out
+    lo = max(ch.z["bottom"][moving].min(), ch.z["top"][moving].min()) + 1.0
+    hi = min(ch.z["bottom"][moving].max(), ch.z["top"][moving].max()) - 1.0
+    out["common_m"] = float(max(hi - lo, 0.0))
+    if hi - lo < 5.0:
+        return out
+    grid = np.arange(lo, hi, GRID)
+    shape = ch.narrowing if ch.has_strokes else ch.centreline
+    prof = [level_profile(ch.z[lv], shape(lv), ch.speed, grid) for lv in ("top", "bottom")]
+    ok = np.isfinite(prof[0]) & np.isfinite(prof[1])
+    if ok.sum() < 10:
+        return out
+    short = [x[ok] - scipy.ndimage.gaussian_filter1d(x[ok], AGREE_HIGHPASS_M / GRID, mode="nearest") for x in prof]
+    rms = tuple(float(np.std(x)) for x in short)
+    out["rms_m"] = rms
+    if min(rms) < AGREE_MIN_RMS:
+        return out
+    out["correlation"] = float(np.corrcoef(short[0], short[1])[0, 1])
+    out["judged"] = True
+    return out
