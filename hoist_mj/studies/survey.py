@@ -40,6 +40,7 @@ from hoist_mj.model.config_io import config_to_dict
 from hoist_mj.model.motion import HoistCycle
 from hoist_mj.model.params import Config
 from hoist_mj.sim import loop, plants
+from hoist_mj.sim.events import run_warnings
 from hoist_mj.sim.signals import SimResult
 
 G = 9.80665
@@ -189,6 +190,8 @@ def run_survey(config: Config, out_dir: str | Path, controllers: list[str], plan
            "travel_m": list(travel_range(config)),
            "bands_m_s2": {name: [lo, edge if math.isfinite(edge) else None]
                           for lo, (edge, name) in zip(lower, BANDS, strict=True)},
-           "files": [str(f) for f in files], "config": config_to_dict(config)}
+           "files": [str(f) for f in files], "config": config_to_dict(config),
+           # Each run's warnings (contact lost, a guide face unresolved, ...), as compare gives them.
+           "warnings": [f"{name}: {w}" for name in controllers for w in run_warnings(results[name].meta)]}
     write_json(out / "survey.json", doc, indent=1)
     return SurveyResult(doc, table, controllers)

@@ -38,6 +38,7 @@ from pathlib import Path
 from typing import Any
 
 from hoist_mj.errors import OutputError
+from hoist_mj.interrupts import ctrl_c_noted, reraise_if_interrupted
 from hoist_mj.model.config_io import config_from_dict, with_overrides
 from hoist_mj.progress import advance, progress_bar
 from hoist_mj.studies.sweep import folder, store
@@ -80,6 +81,7 @@ def run_case(case: Case) -> dict:
         rec.update(status="warning" if warnings else "ok", error="", metrics=metrics, events=events,
                    warnings=warnings)
     except Exception as exc:  # a failing case is data, the sweep goes on
+        reraise_if_interrupted(exc)  # ... but not a Ctrl-C that the call it landed in disguised (a TypeError)
         rec.update(status="failed", error=f"{type(exc).__name__}: {exc}", metrics={}, events=None, warnings=[])
     rec["wall_time_s"] = time.perf_counter() - t0
     return rec
@@ -199,6 +201,44 @@ def run_sweep(cases: Sequence[Case], out: str | Path, spec: ExecutorSpec | None 
                     manifest=dict(manifest or {}))
 
 
+def _run_pending(pending, spec, pool, on_executor, record, max_pool_restarts) -> None:
+    """Run the ``pending`` cases, ``record`` each result; restart a broken process pool for its lost cases."""
+    restarts = 0
+    while pending:
+        lost: list[Case] = []
+        with (contextlib.nullcontext(pool) if pool is not None else executor(spec)) as ex:
+            if on_executor is not None:
+                on_executor(ex)
+            futs = {ex.submit(run_case, c): c for c in pending}
+            try:
+                done_iter = ex.run_pending() if isinstance(ex, SerialExecutor) else cf.as_completed(futs)
+                for fut in done_iter:
+                    case = futs[fut]
+                    try:
+                        rec = fut.result()
+                    except cf.process.BrokenProcessPool:
+                        lost.append(case)
+                        continue
+                    except cf.CancelledError:
+                        continue
+                    except Exception as exc:  # e.g. dask KilledWorker after its own retries
+                        rec = _infra_failure(case, exc)
+                    record(rec)
+            except BaseException:
+                for f in futs:
+                    f.cancel()
+                raise
+        pending = []
+        if lost:
+            restarts += 1
+            if restarts > max_pool_restarts or pool is not None:
+                for case in lost:
+                    record(_infra_failure(case, RuntimeError(
+                        f"worker process died {restarts} times with this case in flight")))
+            else:
+                pending = lost
+
+
 def _run(cases: list[Case], out: Path, spec: ExecutorSpec, records: dict[str, dict], header: list[str],
          grid_keys: list[str], *, progress: bool, label: str, max_pool_restarts: int,
          on_executor: Callable[[cf.Executor], None] | None, pool: cf.Executor | None,
@@ -225,40 +265,8 @@ def _run(cases: list[Case], out: Path, spec: ExecutorSpec, records: dict[str, di
         advance(bar, failed=rec["status"] == "failed")
 
     try:
-        restarts = 0
-        while pending:
-            lost: list[Case] = []
-            with (contextlib.nullcontext(pool) if pool is not None else executor(spec)) as ex:
-                if on_executor is not None:
-                    on_executor(ex)
-                futs = {ex.submit(run_case, c): c for c in pending}
-                try:
-                    done_iter = ex.run_pending() if isinstance(ex, SerialExecutor) else cf.as_completed(futs)
-                    for fut in done_iter:
-                        case = futs[fut]
-                        try:
-                            rec = fut.result()
-                        except cf.process.BrokenProcessPool:
-                            lost.append(case)
-                            continue
-                        except cf.CancelledError:
-                            continue
-                        except Exception as exc:  # e.g. dask KilledWorker after its own retries
-                            rec = _infra_failure(case, exc)
-                        record(rec)
-                except BaseException:
-                    for f in futs:
-                        f.cancel()
-                    raise
-            pending = []
-            if lost:
-                restarts += 1
-                if restarts > max_pool_restarts or pool is not None:
-                    for case in lost:
-                        record(_infra_failure(case, RuntimeError(
-                            f"worker process died {restarts} times with this case in flight")))
-                else:
-                    pending = lost
+        with ctrl_c_noted():
+            _run_pending(pending, spec, pool, on_executor, record, max_pool_restarts)
     except BaseException:
         # After the table's last row: "interrupted" with exactly the rows it holds (counted on
         # disk: the interruption may have landed between a row's write and its count).

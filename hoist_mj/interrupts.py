@@ -1,0 +1,52 @@
+"""Ctrl-C that a library call disguises: noted when it arrives, so a run's ``except Exception`` can tell.
+
+pybind11 (converting MuJoCo's arguments) turns a ``KeyboardInterrupt`` raised inside the call into a
+``TypeError``; a study that records a failing run as data (a sweep's case, a dataset's sample) would then
+record the user's Ctrl-C as that run's failure and go on.  Inside :func:`ctrl_c_noted` the SIGINT handler
+notes the signal before raising ``KeyboardInterrupt`` as usual, and :func:`reraise_if_interrupted` turns
+the disguised error back into the interruption.  (The dataset engine has its own copy of this,
+``hoist_mj/studies/dataset/shards.py``; this is the one to share.)
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import threading
+from collections.abc import Iterator
+
+_SEEN = {"ctrl_c": False}
+
+
+@contextlib.contextmanager
+def ctrl_c_noted() -> Iterator[None]:
+    """For the block, Ctrl-C in this (main) thread is noted before it raises ``KeyboardInterrupt`` as usual.
+
+    In another thread, or when SIGINT has someone else's handler (or is ignored: a background job), the
+    handler is left as it is."""
+    if threading.current_thread() is not threading.main_thread() or \
+            signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        yield
+        return
+
+    def note(signum, frame):
+        _SEEN["ctrl_c"] = True
+        raise KeyboardInterrupt
+
+    _SEEN["ctrl_c"] = False
+    signal.signal(signal.SIGINT, note)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
+def interrupted() -> bool:
+    """Whether Ctrl-C arrived inside the current (or the last) :func:`ctrl_c_noted` block."""
+    return _SEEN["ctrl_c"]
+
+
+def reraise_if_interrupted(exc: BaseException) -> None:
+    """Raise ``KeyboardInterrupt`` (from ``exc``) if Ctrl-C arrived: ``exc`` is then its disguise."""
+    if _SEEN["ctrl_c"]:
+        raise KeyboardInterrupt from exc

@@ -1,0 +1,116 @@
+"""Two known defects: survey hid its runs' warnings; a sweep recorded a Ctrl-C disguised as a TypeError as a
+failed case and went on."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from hoist_mj.cli.main import main
+from hoist_mj.model.config_io import config_from_dict
+from hoist_mj.sim import loop
+from hoist_mj.studies import sweep
+
+ROOT = Path(__file__).resolve().parents[2]
+
+#: A 0.5 mm x 20 mm bump: its crest lasts 1.9 ticks at 9 m/s, which a prototype run warns about (guide face
+#: unresolved; tests/hostile/test_faces_short_faults.py).
+SMALL_BUMP = """[scenario]
+duration = 2.5
+[[faults]]
+kind = "bump"
+height = 0.0005
+length = 0.02
+position = 8.5
+"""
+
+
+def test_survey_prints_its_runs_warnings_and_strict_exits_3(tmp_path, capsys):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(SMALL_BUMP)
+    args = ["survey", "--config", str(cfg), "--controllers", "none", "--plant", "prototype", "--out",
+            str(tmp_path / "o")]
+    assert main(args) == 0
+    err = capsys.readouterr().err
+    warned = [ln for ln in err.splitlines() if "hoist-mj survey: warning: none: guide face unresolved" in ln]
+    assert len(warned) == 1 and "faults[0] (bump)" in warned[0]
+    doc = json.loads((tmp_path / "o" / "survey.json").read_text())
+    assert len(doc["warnings"]) == 1 and doc["warnings"][0].startswith("none: guide face unresolved")
+    assert main([*args, "--strict"]) == 3
+    assert main([*args, "--strict", "--json"]) == 3
+    # Resolved: no warning, --strict exits 0.
+    cfg.write_text(SMALL_BUMP.replace("0.0005", "0.005"))
+    capsys.readouterr()
+    assert main([*args, "--strict"]) == 0
+    assert "warning" not in capsys.readouterr().err
+
+
+def test_a_ctrl_c_disguised_as_a_type_error_stops_the_sweep(tmp_path, monkeypatch):
+    """pybind11 turns a KeyboardInterrupt raised while it converts MuJoCo's arguments into a TypeError: the
+    serial sweep recorded the case as failed and went on to the next.  It must stop, interrupted."""
+    calls = []
+
+    def run(cfg, controller, plant_kind="prototype", **kw):
+        calls.append(controller)
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(1.0)  # the handler runs here
+        except KeyboardInterrupt:
+            raise TypeError("incompatible function arguments") from None
+        raise AssertionError("Ctrl-C never arrived")
+
+    monkeypatch.setattr(loop, "run", run)
+    base = config_from_dict({"scenario": {"duration": 2.5}})
+    cases = sweep.make_cases(base, {"hoist.m": [10_000.0, 12_000.0]}, ["none"], plant="analytic")
+    # Ctrl-C at its default, as a command started from a terminal has it (a background job ignores it).
+    inherited = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            sweep.run_sweep(cases, tmp_path / "out", sweep.ExecutorSpec(workers=1), progress=False)
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # the sweep put it back
+    finally:
+        signal.signal(signal.SIGINT, inherited)
+    assert len(calls) == 1  # the second case never started
+    assert json.loads((tmp_path / "out" / "sweep.json").read_text())["status"] == "interrupted"
+    assert not list((tmp_path / "out" / "cases").glob("*.json"))  # nothing recorded as failed
+
+
+def test_a_type_error_without_ctrl_c_is_still_a_failed_case(tmp_path, monkeypatch):
+    def run(cfg, controller, plant_kind="prototype", **kw):
+        raise TypeError("a real bug in a case")
+
+    monkeypatch.setattr(loop, "run", run)
+    base = config_from_dict({"scenario": {"duration": 2.5}})
+    cases = sweep.make_cases(base, {"hoist.m": [10_000.0]}, ["none"], plant="analytic")
+    inherited = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        res = sweep.run_sweep(cases, tmp_path / "out", sweep.ExecutorSpec(workers=1), progress=False)
+    finally:
+        signal.signal(signal.SIGINT, inherited)
+    assert [r["status"] for r in res.records] == ["failed"] and "a real bug" in res.records[0]["error"]
+
+
+@pytest.mark.parametrize("delay", [0.5, 1.5])
+def test_ctrl_c_while_the_console_script_imports_is_one_line(tmp_path, delay):
+    """The console script imports hoist_mj.cli (every command's module: seconds on a loaded machine) before it
+    calls main(): a Ctrl-C there was a KeyboardInterrupt traceback."""
+    script = Path(sys.executable).with_name("hoist-mj")
+    if not script.is_file():
+        pytest.skip("no hoist-mj console script next to this Python")
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("[scenario]\nduration = 60.0\n")
+    proc = subprocess.Popen([str(script), "simulate", "--config", str(cfg), "--out", str(tmp_path / "o")],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    time.sleep(delay)
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr
+    assert "interrupted" in stderr and "Traceback" not in stderr
