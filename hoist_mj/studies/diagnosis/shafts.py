@@ -17,8 +17,7 @@ why (docs/diagnosis.md repeats it with the numbers):
   and the guide's running offset (steps and ramps stay) is steered back
   towards the line beyond 5 mm, so every face stays within the shoes' travel;
 * open joints 10-40 mm wide; bump lengths 0.2-1 m, bends 1-6 m (bunton to
-  bunton), ramps 0.3-3 m, all log-uniform: the prototype builds a face
-  shorter than about 0.2 m less faithfully (see ``MIN_BUMP_LENGTH``);
+  bunton), ramps 0.3-3 m, all log-uniform (see ``MIN_BUMP_LENGTH``);
 * background irregularity on both guides (ISO 8608 slope, wavelengths
   0.5-20 m) of RMS uniform in 0-1 mm;
 * a trapezoid cycle from rest, cruise 6-12 m/s, acceleration and braking
@@ -45,8 +44,9 @@ from hoist_mj.model.params import Config
 from hoist_mj.model.sensors import SensorParams
 
 LOCAL_KINDS = ("step", "bump", "gap", "bend", "ramp")
-#: Shortest bump and bend the validation draws (m): until the prototype's faces are fixed for short
-#: faults (a fault of 20-50 mm is flattened, 50-100 mm off by up to 25 %, from 0.2 m within 3 %).
+#: Shortest bump and bend the validation draws (m).  Chosen when the prototype flattened faces of 20-50 mm
+#: (50-100 mm off by up to 25 %); it now builds them from the roller envelope, and the bounds are kept so
+#: that the held-out seeds are the same shafts as in the earlier tables (docs/diagnosis.md).
 MIN_BUMP_LENGTH = 0.2
 MIN_BEND_LENGTH = 1.0
 #: A guide's running offset (m) beyond which the next step or ramp goes back towards the line.
