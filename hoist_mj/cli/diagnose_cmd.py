@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hoist_mj.errors import ParameterError
+from hoist_mj.errors import ParameterError, UserError
 from hoist_mj.io_safe import check_out_dir, check_out_file, dumps, write_json, write_text
 
 #: ``[scenario]`` keys that state a hoisting cycle: a record's ``position_m`` must then agree with it.
@@ -237,7 +237,10 @@ def cmd_identify(args) -> int:
 
     params = parse_params(args.params)
     cfg, motion_given = _config_and_motion(args.config)
-    known = load_config(args.faults)
+    try:
+        known = load_config(args.faults)
+    except UserError as exc:  # named as the option it came from (it said "config file")
+        raise type(exc)(f"--faults: {exc}") from None
     if not known.faults:
         raise ParameterError(f"--faults {args.faults}: holds no fault: identify needs the known faults "
                              f"([[faults]] tables)")

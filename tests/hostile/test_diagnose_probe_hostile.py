@@ -223,3 +223,33 @@ def test_simulate_says_where_the_record_went(tmp_path, capsys):
                  "--out", str(tmp_path / "o"), "--record", str(rec)]) == 0
     assert f"the record {rec}" in capsys.readouterr().out
     assert read_record(rec).n == 2501
+
+
+def test_identify_names_the_faults_option_when_its_file_is_bad(tmp_path, capsys, rec):
+    path = tmp_path / "r.csv"
+    write_record(path, rec)
+    for faults, needle in ((tmp_path / "missing.toml", "no such file"), (path, "not valid TOML")):
+        assert main(["identify", str(path), "--faults", str(faults), "--out", str(tmp_path / "o")]) == 2
+        line = one_line_error(capsys)
+        assert line.startswith("hoist-mj identify: error: --faults: ") and needle in line and str(faults) in line
+
+
+def test_a_record_edited_between_two_runs_is_read_afresh(tmp_path, capsys, rec):
+    """Nothing is cached between runs: the same file name and --out folder, the record cut to its first 7.3 s
+    (both shoe levels past the step at 20 m, neither past the bump at 34 m), and the second run says so."""
+    import json
+
+    path = tmp_path / "trip.csv"
+    out = tmp_path / "out"
+    args = ["diagnose", str(path), "--config", str(EXAMPLE / "plant.toml"), "--out", str(out), "--no-resimulate",
+            "--json"]
+    write_record(path, rec)
+    assert main(args) == 0
+    first = json.loads((out / "diagnosis.json").read_text())
+    write_record(path, rec.slice(0, 7301))
+    assert main(args) == 0
+    second = json.loads((out / "diagnosis.json").read_text())
+    assert (first["samples"], second["samples"]) == (9001, 7301)
+    assert {f["kind"] for f in first["faults"]} == {"step", "bump"}
+    assert [f["kind"] for f in second["faults"]] == ["step"]
+    assert [f.kind for f in load_config(out / "faults.toml").faults] == ["step"]
