@@ -376,6 +376,11 @@ def check_record(rec: Record, hoist=None, scenario=None, motion_given: bool = Fa
         positions = rec.position
         if positions is None and scenario is not None:
             from hoist_mj.model.motion import HoistCycle
+            if rec.time[0] >= scenario.duration:
+                raise ParameterError(f"{where}: {TIME} starts at {float(rec.time[0]):.6g} s, after the config's "
+                                     f"hoisting cycle ends ({scenario.duration:g} s): without a {POSITION} column "
+                                     f"the heights come from that cycle, so {TIME} must count from its start "
+                                     f"(t = 0 s); give {POSITION} or shift {TIME}")
             positions = HoistCycle(scenario).height(rec.time)
         if positions is not None:
             spacing = hoist.l_h1 + hoist.l_h2

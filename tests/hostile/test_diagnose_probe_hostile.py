@@ -104,6 +104,18 @@ def test_an_encoders_counts_in_steps_pass_the_speed_check(tmp_path, lines):
     assert read_record(path).n == len(lines) - 1
 
 
+def test_clock_time_without_a_position_column_names_the_cause(tmp_path, capsys, lines):
+    """A logger's epoch seconds and no position_m: the heights come from the config's cycle, which had ended
+    long before; it was refused as "the container travels 0 m"."""
+    k = lines[0].split(",").index("position_m")
+    cut = [",".join(c for i, c in enumerate(line.split(",")) if i != k) for line in lines]
+    path = _write(tmp_path, _map(cut, "time_s", lambda t: 1.7e9 + t))
+    _refused(capsys, path, tmp_path, "time_s starts at 1.7e+09 s, after the config's hoisting cycle ends",
+             "give position_m or shift time_s")
+    # With position_m the clock's origin does not matter.
+    assert read_record(_write(tmp_path, _map(lines, "time_s", lambda t: 1.7e9 + t), "p.csv")).n == len(lines) - 1
+
+
 def test_absurd_accelerations_are_refused_without_an_overflow(tmp_path, capsys, lines):
     """1e300 m/s^2 overflowed the RMS (a RuntimeWarning) and was read with a mere warning."""
     path = _write(tmp_path, _map(lines, "acc_top_m_s2", lambda a: 1e300 * a))
