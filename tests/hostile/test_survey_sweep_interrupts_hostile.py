@@ -68,12 +68,12 @@ def test_a_ctrl_c_disguised_as_a_type_error_stops_the_sweep(tmp_path, monkeypatc
 
     monkeypatch.setattr(loop, "run", run)
     base = config_from_dict({"scenario": {"duration": 2.5}})
-    cases = sweep.make_cases(base, {"hoist.m": [10_000.0, 12_000.0]}, ["none"], plant="analytic")
+    cases = sweep.make_cases(base, {"hoist.m": [10_000.0, 12_000.0]}, ["none"], plant_kind="analytic")
     # Ctrl-C at its default, as a command started from a terminal has it (a background job ignores it).
     inherited = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         with pytest.raises(KeyboardInterrupt):
-            sweep.run_sweep(cases, tmp_path / "out", sweep.ExecutorSpec(workers=1), progress=False)
+            sweep.run_sweep(cases, tmp_path / "out", sweep.ExecutorSpec(workers=1), show_progress=False)
         assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # the sweep put it back
     finally:
         signal.signal(signal.SIGINT, inherited)
@@ -88,10 +88,10 @@ def test_a_type_error_without_ctrl_c_is_still_a_failed_case(tmp_path, monkeypatc
 
     monkeypatch.setattr(loop, "run", run)
     base = config_from_dict({"scenario": {"duration": 2.5}})
-    cases = sweep.make_cases(base, {"hoist.m": [10_000.0]}, ["none"], plant="analytic")
+    cases = sweep.make_cases(base, {"hoist.m": [10_000.0]}, ["none"], plant_kind="analytic")
     inherited = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
-        res = sweep.run_sweep(cases, tmp_path / "out", sweep.ExecutorSpec(workers=1), progress=False)
+        res = sweep.run_sweep(cases, tmp_path / "out", sweep.ExecutorSpec(workers=1), show_progress=False)
     finally:
         signal.signal(signal.SIGINT, inherited)
     assert [r["status"] for r in res.records] == ["failed"] and "a real bug" in res.records[0]["error"]
