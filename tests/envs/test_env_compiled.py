@@ -82,7 +82,7 @@ ACTIONS = np.random.default_rng(7).uniform(0.0, 1.0, (997, 4))  # a prime: the s
 @pytest.mark.parametrize("hardware", ["ideal", "realistic"])
 @pytest.mark.parametrize("scenario", ["step", "bend"])
 def test_the_compiled_step_equals_the_python_path_over_an_episode(scen, plant, hardware, scenario):
-    kwargs = {"scenarios": scen, "plant": plant, "hardware": hardware, "chatter_penalty": 0.3,
+    kwargs = {"scenarios": scen, "plant_kind": plant, "hardware": hardware, "chatter_penalty": 0.3,
               "energy_penalty": 1e-4}
     fast, slow = SemiActiveEnv(**kwargs), SemiActiveEnv(engine="python", **kwargs)
     a, b = episode(fast, scenario, ACTIONS), episode(slow, scenario, ACTIONS)
@@ -95,7 +95,7 @@ def test_the_compiled_step_equals_the_python_path_over_an_episode(scen, plant, h
 
 @pytest.mark.parametrize("plant", ["prototype", "analytic"])
 def test_the_squared_reward_compiled_equals_the_python_path(scen, plant):
-    kwargs = {"scenarios": scen, "plant": plant, "reward": "squared"}
+    kwargs = {"scenarios": scen, "plant_kind": plant, "reward": "squared"}
     a = episode(SemiActiveEnv(**kwargs), "step", ACTIONS)
     b = episode(SemiActiveEnv(engine="python", **kwargs), "step", ACTIONS)
     assert_same(a, b, 0.0 if plant == "prototype" else ANALYTIC_ATOL)
@@ -111,7 +111,7 @@ def as_observation(obs: np.ndarray) -> Observation:
 @pytest.mark.parametrize("hardware", ["ideal", "realistic"])
 def test_a_laws_currents_through_the_compiled_step_reproduce_the_compiled_cosim_run(scen, plant, hardware):
     """An independent reference: ``cosim.run`` on the compiled engine (the law chosen inside the loop)."""
-    env = SemiActiveEnv(scenarios=scen, plant=plant, hardware=hardware)
+    env = SemiActiveEnv(scenarios=scen, plant_kind=plant, hardware=hardware)
     cfg = config_from_dict(env.source.fixed["step"])
     law = controllers.make("pid", cfg)
     law.reset()
@@ -137,7 +137,7 @@ def test_a_laws_currents_through_the_compiled_step_reproduce_the_compiled_cosim_
 @pytest.mark.parametrize("plant", ["prototype", "analytic"])
 def test_a_reset_mid_episode_restores_every_stage(scen, plant):
     """Damper lag, sensor chain (its noise row and estimator) and the monitor (score, chatter) start afresh."""
-    kwargs = {"scenarios": scen, "plant": plant, "hardware": "realistic", "chatter_penalty": 0.5}
+    kwargs = {"scenarios": scen, "plant_kind": plant, "hardware": "realistic", "chatter_penalty": 0.5}
     used, fresh = SemiActiveEnv(**kwargs), SemiActiveEnv(**kwargs)
     used.reset(seed=0, options={"scenario": "step"})
     for k in range(300):

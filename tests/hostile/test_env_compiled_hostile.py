@@ -32,7 +32,7 @@ def scen(tmp_path_factory):
 
 @pytest.fixture(scope="module", params=["prototype", "analytic"])
 def envs(scen, request):
-    pair = {engine: SemiActiveEnv(scenarios=scen, plant=request.param, engine=engine) for engine in ENGINES}
+    pair = {engine: SemiActiveEnv(scenarios=scen, plant_kind=request.param, engine=engine) for engine in ENGINES}
     yield {**pair, "plant": request.param}
     for e in pair.values():
         e.close()
