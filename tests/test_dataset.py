@@ -22,10 +22,10 @@ from hoist_mj.cli.main import main
 from hoist_mj.model.faults import Bend, Step
 from hoist_mj.model.guide import fault_times
 from hoist_mj.model.params import Config
+from hoist_mj.model.record import shoe_noise
 from hoist_mj.model.sensors import SensorParams, Sensors
 from hoist_mj.params import default_config
 from hoist_mj.studies.dataset import RECORD_CHANNELS, build_dataset, draw_sample, load_spec, record_channels
-from hoist_mj.studies.dataset.record import sensor_noise
 from hoist_mj.studies.dataset.spec import SCHEMA, spec_from_dict
 from hoist_mj.studies.sweep import ExecutorSpec
 
@@ -135,31 +135,44 @@ def test_the_record_noise_is_the_noise_the_sensor_chain_gave_the_controller():
     zero = np.zeros(4)
     seen = np.array([[m.acc, *m.deflection] for m in (sensors.observe(0.0, zero, zero, zero, zero)
                                                       for _ in range(ticks))])
-    noise = sensor_noise(params, ticks)
+    noise = shoe_noise(params, ticks)  # what the record module adds to a run's channels
     np.testing.assert_array_equal(seen[:, 0], noise[:, 0])
     np.testing.assert_array_equal(seen[:, 1:], noise[:, 5:9])
 
 
 @pytest.mark.parametrize("fault", [Bend(side="A", position=12.0, amplitude=0.008, length=2.0),
                                    Step(side="B", position=12.0, height=0.01)])
-def test_the_shoe_level_acceleration_matches_the_derivative_of_the_container_velocity_there(fault):
+def test_the_shoe_level_acceleration_is_the_period_mean_the_prototypes_accelerometer_gives(fault):
     cfg = default_config()
     scenario = dataclasses.replace(cfg.scenario, duration=3.0, faults=(fault,))
     config = Config(cfg.hoist, (fault,), scenario)
     res = cosim.run(config, "passive_on")
     rec = record_channels(res, config)
     assert tuple(rec) == RECORD_CHANNELS
+    t = res["t"]
     for name, shoe in (("acc_top_m_s2", 2), ("acc_bottom_m_s2", 0)):
-        # Independent of the adapter's sum (MuJoCo's accelerometer at the centre of mass plus the pitch term):
-        # the central difference of MuJoCo's velocity sensor at the shoe's site.  Within 1 % RMS, the
-        # difference formula's error at 1 kHz on a signal with 1 ms contact transients.
-        fd = np.gradient(res["container_v_at_shoe"][:, shoe], res["t"])
-        err = np.sqrt(np.mean((rec[name] - fd) ** 2))
-        assert err <= 0.01 * np.sqrt(np.mean(rec[name] ** 2)), (name, err)
+        # Independent of the record's velocity difference: MuJoCo's accelerometer at the centre of mass plus the
+        # pitch term (the central difference of the shoe's velocity minus the centre's), averaged over each
+        # period by the trapezoid rule.  Both sides are second order in the 1 ms period; measured 0.9-1.6 % RMS
+        # apart on prototype runs (the 1 ms contact transients of a roller on a fault), hence 3 %.
+        inst = res["acc"] + np.gradient(res["container_v_at_shoe"][:, shoe] - res["v_c"], t)
+        mean = 0.5 * (inst[1:] + inst[:-1])
+        err = np.sqrt(np.mean((rec[name][1:] - mean) ** 2))
+        assert err <= 0.03 * np.sqrt(np.mean(rec[name][1:] ** 2)), (name, err)
+        assert rec[name][0] == 0.0  # ideal sensors, no previous sample at the first tick
     np.testing.assert_array_equal(rec["current_3_A"], 1.0)  # passive_on commands 1 A throughout
     np.testing.assert_array_equal(rec["stroke_2_m"], res["deflection"][:, 1])  # ideal sensors: the truth
-    np.testing.assert_allclose(rec["position_m"], scenario.start_height + scenario.speed * res["t"], rtol=0,
+    np.testing.assert_allclose(rec["position_m"], scenario.start_height + scenario.speed * t, rtol=0,
                                atol=1e-12)
+
+
+def test_a_run_without_dampers_has_no_current_channels():
+    cfg = default_config()
+    fault = Step(side="A", position=12.0, height=0.01)
+    config = Config(cfg.hoist, (fault,), dataclasses.replace(cfg.scenario, duration=1.0, faults=(fault,)))
+    rec = record_channels(cosim.run(config, "none"), config)
+    assert all(rec[f"current_{i}_A"] is None for i in range(1, 5))
+    assert rec["acc_top_m_s2"] is not None and rec["stroke_1_m"] is not None
 
 
 def test_a_step_on_guide_a_pushes_the_container_towards_b_first():
@@ -182,8 +195,14 @@ def test_the_dataset_loads_in_pandas_with_its_labels(small):
     assert sorted(samples.sample_id) == list(range(spec.n))
     assert set(samples.split) <= {"train", "validation", "test", "shift"}
     ticks = int(round(spec.values["segment.duration"] / 0.001)) + 1
+    damped = samples.segment_controller != "none"
+    assert damped.any() and (~damped).any()  # both kinds of sample, so both branches below are checked
     for ch in RECORD_CHANNELS:
-        assert all(len(x) == ticks for x in samples[ch]), ch
+        if ch.startswith("current_"):  # a record without MR dampers has no current columns
+            assert all(len(x) == ticks for x in samples[ch][damped]), ch
+            assert samples[ch][~damped].isna().all(), ch
+        else:
+            assert all(len(x) == ticks for x in samples[ch]), ch
     assert samples["acc_top_m_s2"].iloc[0].dtype == np.float32 and samples["time_s"].iloc[0].dtype == np.float64
     assert len(labels) == samples.n_faults.sum() == res.manifest["counts"]["faults"]
     for _, row in samples.iterrows():

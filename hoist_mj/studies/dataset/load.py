@@ -2,7 +2,8 @@
 
 A **record** is what a detector is given: a ``pandas.DataFrame`` whose
 columns are the record channels (:data:`.record.RECORD_CHANNELS`, float64,
-SI), as ``pandas.read_csv`` gives for a record file, with in ``attrs``:
+SI), as ``pandas.read_csv`` gives for a record file (no ``current_*`` columns
+for a sample without MR dampers, as such a record has none), with in ``attrs``:
 
 * ``"sample_id"`` -- the sample;
 * ``"config"`` -- the nominal plant (:class:`hoist_mj.model.params.Config`):
@@ -110,7 +111,8 @@ def records(folder: str | Path, splits=ALL_SPLITS, manifest: dict | None = None)
 
 def as_record(row: dict, config) -> pd.DataFrame:
     """A sample's row as a record (see the module docstring)."""
-    rec = pd.DataFrame({ch: np.asarray(row[ch], dtype=np.float64) for ch in RECORD_CHANNELS})
+    rec = pd.DataFrame({ch: np.asarray(row[ch], dtype=np.float64) for ch in RECORD_CHANNELS
+                        if row.get(ch) is not None})
     rec.attrs["sample_id"] = int(row["sample_id"])
     rec.attrs["config"] = config
     return rec

@@ -14,7 +14,8 @@ sample's labels), ``warnings`` (the run's contact losses, end-stop hits,
 energy runaway, "" when none) and one list column per record channel
 (:data:`hoist_mj.studies.dataset.record.RECORD_CHANNELS`; time and
 position as float64, the sensor channels as float32, the precision of a
-logged sensor).  Zstandard-compressed, with page checksums (a flipped byte is
+logged sensor; the current channels null for a sample without MR dampers,
+as a record without current columns).  Zstandard-compressed, with page checksums (a flipped byte is
 caught on read), and the dataset's fingerprint in the file's metadata
 (``hoist_mj.fingerprint``): a shard is only ever reused by the same dataset.
 """
@@ -170,7 +171,7 @@ def shard_bytes(rows: list[dict], fingerprint: str, index: int, failed: list[dic
         values = [r[f.name] for r in rows]
         if pa.types.is_list(f.type) and f.name != "faults":
             dtype = np.float64 if pa.types.is_float64(f.type.value_type) else np.float32
-            columns.append(_list_array([np.asarray(v, dtype=dtype) for v in values], f.type))
+            columns.append(_list_array([None if v is None else np.asarray(v, dtype=dtype) for v in values], f.type))
         else:
             columns.append(pa.array(values, type=f.type))
     meta = {META_FINGERPRINT: fingerprint.encode(), META_SHARD: str(index).encode(),
@@ -185,11 +186,17 @@ def shard_bytes(rows: list[dict], fingerprint: str, index: int, failed: list[dic
     return buf.getvalue()
 
 
-def _list_array(arrays: list[np.ndarray], typ: pa.ListType) -> pa.Array:
+def _list_array(arrays: list[np.ndarray | None], typ: pa.ListType) -> pa.Array:
+    """One list column from per-sample arrays; ``None`` (a channel the sample's record lacks) is a null."""
     offsets = np.zeros(len(arrays) + 1, dtype=np.int32)
-    offsets[1:] = np.cumsum([a.size for a in arrays])
-    flat = np.concatenate(arrays) if arrays else np.zeros(0, dtype=typ.value_type.to_pandas_dtype())
-    return pa.ListArray.from_arrays(pa.array(offsets, type=pa.int32()), pa.array(flat, type=typ.value_type))
+    offsets[1:] = np.cumsum([0 if a is None else a.size for a in arrays])
+    present = [a for a in arrays if a is not None]
+    flat = np.concatenate(present) if present else np.zeros(0, dtype=typ.value_type.to_pandas_dtype())
+    mask = None
+    if len(present) < len(arrays):
+        mask = pa.array([a is None for a in arrays], type=pa.bool_())
+    return pa.ListArray.from_arrays(pa.array(offsets, type=pa.int32()), pa.array(flat, type=typ.value_type),
+                                    mask=mask)
 
 
 def shard_failed(path) -> list[dict]:

@@ -72,7 +72,7 @@ from hoist_mj.model.params import PROFILES, HoistParams, Scenario
 from hoist_mj.model.sensors import VELOCITY_SOURCES, SensorParams
 
 #: Bumped when the files a spec produces change layout: part of every dataset's fingerprint.
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: records through hoist_mj.model.record (period-mean accelerations, no currents without dampers)
 #: Largest ``n`` accepted: sample ids, shard lists and the disk estimate stay sane far below it.
 MAX_SAMPLES = 10_000_000
 #: Largest shard (samples): a shard is built in memory by one worker (~0.5 MB per 10 s sample).

@@ -51,7 +51,7 @@ Features of a candidate at ``p`` (:data:`FEATURE_NAMES`), per level
   stroke at that level, after against before (m: steps and ramps leave one);
 * ``L_dev_a``, ``L_dev_b``: the signed largest deviation of those strokes from
   before, inside the window (m);
-* ``L_current``: the mean damper current at that level in the window (A);
+* ``L_current``: the mean damper current at that level in the window (A; NaN without MR dampers);
 * ``L_gap_snr``: the largest normalised change of the faces' gap in the window (-);
 * ``L_gap_change``: the gap after against before (m: what a step or ramp leaves);
 * ``L_gap_dev``: its signed largest deviation from before in the long window (m: bumps, bends);
@@ -146,7 +146,8 @@ class Prepared:
             self.bands[lv] = [signal.sosfilt(_sos("bandpass", (lo, min(hi, 0.45 * self.fs)), self.fs), a)
                               for lo, hi in BANDS_HZ]
             self.strokes[lv] = (col[sa], col[sb])
-            self.currents[lv] = 0.5 * (col[ca] + col[cb])
+            # No current columns: no MR damper fitted (controller none); the feature is NaN, which the trees take.
+            self.currents[lv] = 0.5 * (col[ca] + col[cb]) if ca in col else np.full(self.t.size, np.nan)
             gap = col[sa] + col[sb]  # the container's own sway cancels: the faces' gap at this level
             d = np.zeros_like(gap)
             d[w:-w] = gap[2 * w:] - gap[:-2 * w]

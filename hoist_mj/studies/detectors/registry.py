@@ -29,10 +29,16 @@ def _classifier():
     return SklearnClassifier()
 
 
-#: Detector name -> factory of a fresh detector.  MERGE NOTE: the model-based ``diagnose`` of issue 17
-#: joins as one line here, e.g. ``"diagnose": lambda: CallableDetector(<diagnose's record -> faults>,
-#: "diagnose")``; the record it is given carries the nominal plant in ``record.attrs["config"]``.
+def _diagnose():
+    from hoist_mj.studies.detectors.diagnose import DiagnoseDetector
+
+    return DiagnoseDetector()
+
+
+#: Detector name -> factory of a fresh detector.  ``diagnose`` is issue 17's model-based diagnosis on the
+#: nominal plant the record carries in ``record.attrs["config"]`` (:mod:`.diagnose`).
 REGISTRY: dict[str, Callable[[], Any]] = {
+    "diagnose": _diagnose,
     "threshold_peak": _threshold,
     "sklearn_classifier": _classifier,
 }
