@@ -26,6 +26,7 @@ import argparse
 import contextlib
 import dataclasses
 import json
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -47,8 +48,11 @@ def _spec(n: int):
 
 def measure(samples: int = SAMPLES, rounds: int = ROUNDS) -> dict:
     spec = _spec(samples)
-    out: dict = {"dataset_spec": str(SPEC), "dataset_bench_samples": samples,
-                 "dataset_segment_s": spec.values["segment.duration"], "dataset_rounds": rounds}
+    # The machine's load (1-minute average of runnable processes) around the measurement: on a shared machine the
+    # wall times below count the other work too.
+    out: dict = {"dataset_loadavg_1min_start": os.getloadavg()[0], "dataset_cpus": os.cpu_count()}
+    out.update({"dataset_spec": str(SPEC), "dataset_bench_samples": samples,
+                "dataset_segment_s": spec.values["segment.duration"], "dataset_rounds": rounds})
     specs = {"1": ExecutorSpec(workers=1), "2": ExecutorSpec(workers=2)}
     best = {k: float("inf") for k in specs}
     engines: dict = {}
@@ -80,7 +84,8 @@ def measure(samples: int = SAMPLES, rounds: int = ROUNDS) -> dict:
                 "dataset_100k_on_32_dask_workers_estimate_h": n_big * cost / (workers * efficiency) / 3600.0,
                 # The same from the CPU time per sample: what 32 unshared cores would take at this efficiency.
                 "dataset_100k_on_32_dask_workers_from_cpu_h": n_big * min(cpu) / (workers * efficiency) / 3600.0,
-                "dataset_default_2000_on_2_idle_cores_from_cpu_min": DEFAULT_N * min(cpu) / (2 * efficiency) / 60.0})
+                "dataset_default_2000_on_2_idle_cores_from_cpu_min": DEFAULT_N * min(cpu) / (2 * efficiency) / 60.0,
+                "dataset_loadavg_1min_end": os.getloadavg()[0]})
     return out
 
 

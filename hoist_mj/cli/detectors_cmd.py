@@ -22,6 +22,9 @@ def add_detectors_arguments(p) -> None:
     p.add_argument("--detector", action="append", default=[], metavar="MODULE:FUNC",
                    help="add your own detector, module:function or file.py:function (repeatable)")
     p.add_argument("--splits", default="test,shift", metavar="LIST", help="splits to score (default: test,shift)")
+    p.add_argument("--limit", type=int, metavar="N",
+                   help="score at most N samples per split, the first by sample id: a random subsample, the same "
+                        "for every detector (default: all)")
 
 
 def cmd_detectors(args) -> int:
@@ -45,7 +48,7 @@ def cmd_detectors(args) -> int:
         if not args.json and sys.stderr.isatty():
             print(f"  {line}", file=sys.stderr)
 
-    board = run_detectors(args.data, names, extra, splits, progress=say)
+    board = run_detectors(args.data, names, extra, splits, progress=say, limit=args.limit)
     figures = []
     for split in board["splits"]:
         figures.append(detector_figures.confusion(board, split, out / f"confusion_{split}.png"))

@@ -16,7 +16,9 @@ detector schema (:mod:`.base`): ``kind``, ``side`` (``"A"``, ``"B"``, or
 ``position``, the kind's size fields (``height``, ``width``, ``amplitude``,
 ``length``; m, signed as in ``[[faults]]``) and ``confidence``.
 
-A record the diagnosis cannot use at all -- one that travels less than the shoe
+A record with a NaN or infinite cell is refused (``ParameterError`` naming the
+column and the row): that is a broken file, not a trip.  A record the diagnosis
+cannot use at all -- one that travels less than the shoe
 spacing, so no stretch of guide is passed by both shoe levels, or one of fewer
 than three samples -- gives no faults, and the reason is kept in
 :attr:`DiagnoseDetector.skipped` (the benchmark reports how many): a detector
@@ -28,7 +30,7 @@ from __future__ import annotations
 import numpy as np
 
 from hoist_mj.errors import ParameterError
-from hoist_mj.model.record import ACC_BOTTOM, ACC_TOP, CURRENTS, POSITION, STROKES, TIME, Record, check_record
+from hoist_mj.model.record import ACC_BOTTOM, ACC_TOP, CURRENTS, POSITION, STROKES, TIME, UNITS, Record, check_record
 from hoist_mj.studies.detectors.base import SIZE_KEYS
 
 
@@ -43,7 +45,12 @@ def record_from_frame(frame) -> Record:
                              f"{ACC_BOTTOM} (docs/record.md)")
 
     def col(name):
-        return np.asarray(frame[name].to_numpy(), dtype=float)
+        v = np.asarray(frame[name].to_numpy(), dtype=float)
+        bad = np.flatnonzero(~np.isfinite(v))
+        if bad.size:
+            raise ParameterError(f"{source}: record column {name!r} is {v[bad[0]]} at row {bad[0]}: allowed finite "
+                                 f"numbers in {UNITS[name]}")
+        return v
 
     def group(names):
         return np.column_stack([col(c) for c in names]) if all(c in cols for c in names) else None

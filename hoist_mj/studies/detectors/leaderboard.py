@@ -38,7 +38,7 @@ def _labels_of(folder, splits, manifest) -> list[dict]:
 
 def run_detectors(data: str | Path, names: Sequence[str] | None = None, extra: dict[str, Any] | None = None,
                   splits: Sequence[str] = DEFAULT_SPLITS,
-                  progress: Callable[[str], None] | None = None) -> dict:
+                  progress: Callable[[str], None] | None = None, limit: int | None = None) -> dict:
     """Fit every detector on ``train``, score it on ``splits``; return the board.
 
     Parameters
@@ -48,7 +48,11 @@ def run_detectors(data: str | Path, names: Sequence[str] | None = None, extra: d
     extra : more detectors by name (callables or detector objects), e.g. a user's own.
     splits : the splits scored (default ``test`` and ``shift``).
     progress : called with a line as each stage starts.
+    limit : score at most this many samples per split, the first by sample id (a sample's split is drawn
+        from (seed, i), so they are a random subsample of it); every detector scores the same ones.  None: all.
     """
+    if limit is not None and (isinstance(limit, bool) or not isinstance(limit, int) or limit < 1):
+        raise ParameterError(f"--limit {limit!r} is invalid: allowed a whole number of samples >= 1")
     manifest = read_dataset_manifest(data)
     shard_paths(data, manifest)  # every shard there before anything is fitted
     for s in splits:
@@ -83,9 +87,15 @@ def run_detectors(data: str | Path, names: Sequence[str] | None = None, extra: d
                                "n": manifest["n"], "counts": counts, "hoist_mj_version": manifest["hoist_mj_version"]},
                    "match_tolerance_m": MATCH_TOLERANCE, "detectors": info, "splits": {}}
     for split in splits:
-        say(f"scoring on {counts['per_split'][split]} {split} samples")
+        available = counts["per_split"][split]
+        scored = available if limit is None else min(limit, available)
+        say(f"scoring on {scored} of {available} {split} samples")
         tallies = {n: Tally() for n in detectors}
-        for record, labels in records(data, [split], manifest=manifest):
+        scored_labels: list[dict] = []
+        for k, (record, labels) in enumerate(records(data, [split], manifest=manifest)):
+            if k >= scored:
+                break
+            scored_labels.extend(labels)
             sid = record.attrs["sample_id"]
             km = _km(record)
             for n, det in detectors.items():
@@ -99,13 +109,19 @@ def run_detectors(data: str | Path, names: Sequence[str] | None = None, extra: d
                 info[n]["predict_s"] += time.perf_counter() - t0
                 info[n]["records"] += 1
                 tallies[n].add(labels, check_faults(out, n, sid), km)
+        # The size bands of the whole split, so a subsample's board has the full board's bands.
         edges = size_edges(_labels_of(data, [split], manifest))
         board["splits"][split] = {
-            "samples": counts["per_split"][split],
+            "samples": scored, "samples_in_split": available, "faults": len(scored_labels),
             "detectors": {n: {**t.scores(), "recall_by_size": t.recall_by_size(edges)} for n, t in tallies.items()},
         }
-    for n in info:
-        info[n]["predict_s_per_record"] = info[n]["predict_s"] / info[n]["records"] if info[n]["records"] else None
+    for n, det in detectors.items():
+        i = info[n]
+        i["predict_s_per_record"] = i["predict_s"] / i["records"] if i["records"] else None
+        skipped = getattr(det, "skipped", None)
+        if skipped is not None:  # records the detector could not use at all (it reported no fault there)
+            i["skipped"] = len(skipped)
+            i["skipped_examples"] = [f"sample {sid}: {why}" for sid, why in skipped[:5]]
     return board
 
 
@@ -120,7 +136,10 @@ def board_markdown(board: dict) -> str:
              f"Fitted on `train` ({d['counts']['per_split']['train']} samples); a prediction matches a true fault "
              f"within {board['match_tolerance_m']:g} m of its stretch (one to one).", ""]
     for split, sb in board["splits"].items():
-        lines += [f"## `{split}` ({sb['samples']} samples)", "",
+        of = sb.get("samples_in_split", sb["samples"])
+        count = f"{sb['samples']} samples" if of == sb["samples"] else f"{sb['samples']} of its {of} samples"
+        faults = f", {sb['faults']} faults" if "faults" in sb else ""
+        lines += [f"## `{split}` ({count}{faults})", "",
                   "| detector | precision | recall | F1 | position error median / 95th (cm) | size error median "
                   "| kind accuracy | side accuracy | false alarms per km |", "|---|---|---|---|---|---|---|---|---|"]
         order = sorted(sb["detectors"], key=lambda n: -(sb["detectors"][n]["f1"] or 0.0))
@@ -136,6 +155,10 @@ def board_markdown(board: dict) -> str:
             r = sb["detectors"][n]["recall_per_kind"]
             lines.append(f"| `{n}` | " + " | ".join(_f(r[k], ".2f") for k in FAULT_KINDS) + " |")
         lines += [""]
+    blind = [f"`{n}` could not use {i['skipped']} record(s) (no fault reported there; e.g. "
+             f"{i['skipped_examples'][0]})" for n, i in board["detectors"].items() if i.get("skipped")]
+    if blind:
+        lines += ["; ".join(blind), ""]
     lines += ["Cost: " + "; ".join(f"`{n}` fit {i['fit_s']:.1f} s, {_f(i['predict_s_per_record'], '.3f', 1e3)} ms "
                                    "per record" for n, i in board["detectors"].items()), ""]
     return "\n".join(lines)
