@@ -79,6 +79,22 @@ def test_a_segment_shorter_than_the_shoe_spacing_gives_no_fault_and_says_why(ste
     assert sid == frame.attrs["sample_id"] and "shoe spacing" in why
 
 
+def test_a_stretch_shorter_than_the_widest_search_window_still_finds_its_step(steps):
+    # Both shoe levels pass the step with 3 m to spare either side: ~5 m of guide diagnosed, under twice the widest
+    # search scale (3.2 m).  diagnose raised a broadcasting ValueError here before the fix in diagnosis/detect.py.
+    det = make("diagnose")
+    for frame, (truth,) in steps[1]:
+        hoist = frame.attrs["config"].hoist
+        z = frame["position_m"].to_numpy()
+        keep = (z >= truth["position"] - hoist.l_h2 - 3.0) & (z <= truth["position"] + hoist.l_h1 + 3.0)
+        cut = frame[keep].reset_index(drop=True)
+        cut.attrs = dict(frame.attrs)
+        found = check_faults(det(cut), "diagnose", frame.attrs["sample_id"])
+        near = [f for f in found if abs(f["position"] - truth["position"]) <= 0.05]
+        assert [(f["kind"], f["side"]) for f in near] == [("step", truth["side"])], (truth, found)
+    assert det.skipped == []
+
+
 def test_a_record_without_faults_gives_no_false_alarm(tmp_path):
     spec = load_spec(write_spec(tmp_path, STEPS.replace("count = 1", "count = 0")))
     config = nominal_config({"spec": spec.as_dict()})

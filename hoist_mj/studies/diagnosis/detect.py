@@ -83,7 +83,8 @@ def statistics(p: np.ndarray) -> list[tuple[str, float, np.ndarray]]:
         h = max(w // 2, 1)
         m = _box_mean(p, w)  # mean over [i, i + w)
         edge = np.full(n, np.nan)
-        edge[w:n - w] = m[w:n - w] - m[0:n - 2 * w]
+        if n > 2 * w:  # a stretch shorter than two windows has no edge at this scale (a short record)
+            edge[w:n - w] = m[w:n - w] - m[0:n - 2 * w]
         mh = _box_mean(p, h)
         bump = np.full(n, np.nan)
         i = np.arange(w, n - w)
