@@ -33,8 +33,9 @@ def card_text(m: dict) -> str:
              f"{m['hoist_mj_version']} (code {m['code']}), each with the exact guide faults it met. "
              f"{c['samples']} samples, {c['faults']} faults, seed {m['seed']}, fingerprint `{m['fingerprint']}`.", "",
              "Each sample is one segment of a trip up the shaft: the container's lateral accelerations at the two "
-             "shoe levels, the four buffer strokes and the four damper currents, logged at the control rate "
-             "through a realistic sensor chain (noise, bias), with the faults as labels. The `shift` split is "
+             "shoe levels, the four buffer strokes and the four damper currents (null for a sample without MR "
+             "dampers), logged at the control rate through a realistic sensor chain (noise, bias), in the record "
+             "format of hoist-mj's docs/record.md, with the faults as labels. The `shift` split is "
              "drawn outside the ranges of the other three (see the spec below), to measure how a detector "
              "generalises.", "",
              "## Counts", ""]
