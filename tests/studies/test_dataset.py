@@ -172,7 +172,7 @@ def test_a_run_without_dampers_has_no_current_channels():
     cfg = default_config()
     fault = Step(side="A", position=12.0, height=0.01)
     config = Config(cfg.hoist, (fault,), dataclasses.replace(cfg.scenario, duration=1.0, faults=(fault,)))
-    rec = record_channels(cosim.run(config, "none"), config)
+    rec = record_channels(loop.run(config, "none"), config)
     assert all(rec[f"current_{i}_A"] is None for i in range(1, 5))
     assert rec["acc_top_m_s2"] is not None and rec["stroke_1_m"] is not None
 
