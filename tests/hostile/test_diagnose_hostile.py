@@ -236,8 +236,10 @@ def test_ctrl_c_stops_diagnose_cleanly(tmp_path):
     time.sleep(4.0)  # past the imports, into the reading or the diagnosis (which takes longer)
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=60)
-    if proc.returncode == 0:
-        pytest.skip("the diagnosis finished before the signal (an idle machine)")
+    if proc.returncode == 0 or (proc.returncode == -signal.SIGINT and "Wrote " in stdout and not stderr):
+        # Finished before the signal (an idle machine), or the signal came while the interpreter was
+        # exiting after the outputs were written: Python then dies of SIGINT (a shell reads 130).
+        pytest.skip("the diagnosis finished before the signal")
     assert proc.returncode == 130, stderr
     assert "interrupted" in stderr and "Traceback" not in stderr
     for f in out.glob("*"):
