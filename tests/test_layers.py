@@ -102,6 +102,7 @@ def graph():
     return import_graph()
 
 
+@pytest.mark.slow
 def test_the_graph_is_read(graph):
     # A reader that found nothing would pass every rule below.
     assert "hoist_mj.cli.common" in graph["hoist_mj.cli.main"]

@@ -66,6 +66,7 @@ def old_meanings(path: Path) -> list[tuple[str, int, str]]:
     return found
 
 
+@pytest.mark.slow
 def test_plant_is_an_object_and_progress_a_callback_everywhere():
     this = Path(__file__).resolve()
     bad = [(str(p.relative_to(ROOT)), *hit) for top in SOURCES for p in sorted((ROOT / top).rglob("*.py"))

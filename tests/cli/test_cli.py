@@ -29,6 +29,7 @@ def test_bad_config_gives_one_line_and_exit_2(tmp_path):
     assert r.returncode == 2 and "no such file" in r.stderr
 
 
+@pytest.mark.slow
 def test_analytic_json_and_files(tmp_path, capsys):
     cfg = tmp_path / "short.toml"
     cfg.write_text("[scenario]\nduration = 3.0\n")
@@ -66,6 +67,7 @@ def test_unknown_controller_and_missing_grid_give_one_line(tmp_path):
     assert r.returncode == 2 and "Traceback" not in r.stderr and r.stderr.strip().count("\n") == 0
 
 
+@pytest.mark.slow
 def test_help_lists_every_subcommand():
     r = _run("--help")
     for name in ("validate", "compare", "simulate", "sensitivity", "sweep", "damper", "figures", "view", "render"):
@@ -84,6 +86,7 @@ def test_simulate_writes_result_files(tmp_path, capsys):
         assert (tmp_path / f).is_file()
 
 
+@pytest.mark.slow
 def test_out_that_is_a_file_gives_one_line(tmp_path):
     blocker = tmp_path / "afile"
     blocker.write_text("x")
@@ -157,6 +160,7 @@ def test_bad_arguments_are_refused_in_one_line(tmp_path, args, needles):
 
 @pytest.mark.parametrize("out, needles", [("", ["--out ''", "is empty"]), ("FILE", ["is a file"]),
                                           ("FILE/sub", ["part of the path is a file"])])
+@pytest.mark.slow
 def test_out_is_checked_before_the_run(tmp_path, out, needles):
     (tmp_path / "FILE").write_text("x")
     out = out.replace("FILE", str(tmp_path / "FILE"))
@@ -203,6 +207,7 @@ def test_view_refuses_what_is_not_a_recording(tmp_path):
     _one_line(_run("view", str(tmp_path)), "is a folder")
 
 
+@pytest.mark.slow
 def test_export_model_refuses_a_folder_in_one_line(tmp_path):
     _one_line(_run("export-model", "--out", str(tmp_path)), "is a folder")
 
@@ -236,6 +241,7 @@ def _render(tmp_path, gl, drop_display=True):
                           capture_output=True, text=True, env=env)
 
 
+@pytest.mark.slow
 def test_render_with_an_unknown_gl_backend_is_one_line(tmp_path):
     _one_line(_render(tmp_path, "bogus"), "MUJOCO_GL='bogus'", "allowed egl")
 
@@ -246,6 +252,7 @@ def test_render_with_osmesa_missing_is_one_line(tmp_path):
     _one_line(_render(tmp_path, "osmesa"), "MUJOCO_GL='osmesa'", "OSMesa")
 
 
+@pytest.mark.slow
 def test_render_with_glx_and_no_display_is_one_line(tmp_path):
     r = _render(tmp_path, "glx")
     _one_line(r, "MUJOCO_GL='glx'", "needs an X display")

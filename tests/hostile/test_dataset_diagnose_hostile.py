@@ -51,6 +51,7 @@ def steps(tmp_path_factory):
     return folder / "out", list(records(folder / "out", ["test"]))
 
 
+@pytest.mark.slow
 def test_without_strokes_the_step_is_found_on_guide_a_or_b_with_its_guide_a_reading(steps):
     det = make("diagnose")
     for frame, (truth,) in steps[1]:

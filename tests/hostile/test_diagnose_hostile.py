@@ -138,6 +138,7 @@ def test_currents_out_of_range_and_strokes_in_millimetres(tmp_path, capsys, trip
 
 
 # --------------------------------------------------------------------------- units and plausibility
+@pytest.mark.slow
 @pytest.mark.parametrize("factor, needle", [(1000.0, "mm/s^2"), (1 / 9.80665 / 100, "not in g")])
 def test_accelerations_in_the_wrong_unit_warn(tmp_path, capsys, trip, factor, needle):
     cols = [_column(trip, "acc_top_m_s2"), _column(trip, "acc_bottom_m_s2")]
@@ -173,12 +174,14 @@ def test_position_going_down(tmp_path, capsys, trip):
 
 
 # --------------------------------------------------------------------------- friendly files
+@pytest.mark.slow
 def test_a_spreadsheets_byte_order_mark_and_crlf_are_read(tmp_path, capsys, trip):
     data = ("\ufeff" + "\r\n".join(trip) + "\r\n").encode("utf-8")
     assert _diagnose(_write(tmp_path, [], data=data), tmp_path, "--json") == 0
     assert (tmp_path / "out" / "faults.toml").is_file()
 
 
+@pytest.mark.slow
 def test_relative_paths_from_another_folder(tmp_path, monkeypatch, capsys, trip):
     (tmp_path / "data").mkdir()
     _write(tmp_path / "data", trip, "trip.csv")
@@ -226,6 +229,7 @@ def test_a_full_disk_for_the_outputs_is_one_line(tmp_path, capsys, monkeypatch, 
     assert not list((tmp_path / "out").glob(".*tmp*"))  # no temporary left behind
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_diagnose_cleanly(tmp_path):
     out = tmp_path / "out"
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}

@@ -172,6 +172,7 @@ def test_a_record_of_sensor_noise_alone_is_not_judged(rec):
     assert not agree["judged"]
 
 
+@pytest.mark.slow
 def test_strokes_without_currents_and_no_dampers_option_warn(tmp_path, capsys, rec):
     """The example trip had the fuzzy skyhook; without its currents the default (no damper) read the tyre
     stiffness 23 % off and the bump at 3.3 mm instead of 6: silently.  Now two warnings: the assumption
@@ -246,6 +247,7 @@ def test_identify_names_the_faults_option_when_its_file_is_bad(tmp_path, capsys,
         assert line.startswith("hoist-mj identify: error: --faults: ") and needle in line and str(faults) in line
 
 
+@pytest.mark.slow
 def test_a_record_edited_between_two_runs_is_read_afresh(tmp_path, capsys, rec):
     """Nothing is cached between runs: the same file name and --out folder, the record cut to its first 7.3 s
     (both shoe levels past the step at 20 m, neither past the bump at 34 m), and the second run says so."""

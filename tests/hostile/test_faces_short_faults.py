@@ -175,6 +175,7 @@ def test_cli_prints_the_warning_and_strict_exits_3(tmp_path):
     assert resolved.returncode == 0 and "unresolved" not in resolved.stderr
 
 
+@pytest.mark.slow
 def test_random_waves_too_short_to_sample_are_refused_in_one_line(tmp_path):
     """0.5 mm waves over 490 m would need more face samples than a guide holds: refused before any run,
     naming the fault, its field, value, unit and the limit (not 4 minutes of spline building)."""

@@ -121,6 +121,7 @@ def raw_writes(source: str, rel: str) -> list[str]:
     return found
 
 
+@pytest.mark.slow
 def test_no_output_is_written_outside_io_safe():
     found = []
     assert {"hoist_mj", "controllers"} <= set(packages())

@@ -32,6 +32,7 @@ position = 8.5
 """
 
 
+@pytest.mark.slow
 def test_survey_prints_its_runs_warnings_and_strict_exits_3(tmp_path, capsys):
     cfg = tmp_path / "c.toml"
     cfg.write_text(SMALL_BUMP)
@@ -97,6 +98,7 @@ def test_a_type_error_without_ctrl_c_is_still_a_failed_case(tmp_path, monkeypatc
     assert [r["status"] for r in res.records] == ["failed"] and "a real bug" in res.records[0]["error"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("delay", [0.5, 1.5])
 def test_ctrl_c_while_the_console_script_imports_is_one_line(tmp_path, delay):
     """The console script imports hoist_mj.cli (every command's module: seconds on a loaded machine) before it

@@ -135,6 +135,7 @@ def _board(folder, label):
     return json.loads((folder / label / "leaderboard.json").read_text(encoding="utf-8"))
 
 
+@pytest.mark.slow
 def test_laws_with_nothing_to_tune_are_identical_under_every_seed(seeded):
     """Each seed's folder has its own run store, so this compares independent simulations: the seed moves the
     tuning and nothing else."""
@@ -154,6 +155,7 @@ def test_laws_with_nothing_to_tune_are_identical_under_every_seed(seeded):
             assert law["seed_independent"] and law["min"] == law["max"] and law["std"] == 0.0
 
 
+@pytest.mark.slow
 def test_the_aggregate_is_that_of_the_seed_folders(seeded):
     out, _ = seeded
     agg = json.loads((out / "o" / "seeds.json").read_text(encoding="utf-8"))
@@ -170,6 +172,7 @@ def test_the_aggregate_is_that_of_the_seed_folders(seeded):
     assert (out / "o" / "benchmark_seeds.png").stat().st_size > 1000
 
 
+@pytest.mark.slow
 def test_a_seed_folder_is_the_single_seed_benchmark(seeded, capsys):
     """``--seed 3`` into seed_3/ asks exactly the runs --seeds made there (all reused) and writes the same board."""
     out, scen = seeded
@@ -184,6 +187,7 @@ def test_a_seed_folder_is_the_single_seed_benchmark(seeded, capsys):
         assert after == before[label]
 
 
+@pytest.mark.slow
 def test_a_rerun_reuses_every_seed(seeded, capsys):
     out, scen = seeded
     capsys.readouterr()
@@ -191,6 +195,7 @@ def test_a_rerun_reuses_every_seed(seeded, capsys):
     assert "(0 runs" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_ctrl_c_leaves_the_finished_seeds_valid_and_a_rerun_resumes(tmp_path, monkeypatch, capsys):
     scen = tmp_path / "scen.toml"
     scen.write_text(SCENARIOS, encoding="utf-8")
@@ -217,6 +222,7 @@ def test_ctrl_c_leaves_the_finished_seeds_valid_and_a_rerun_resumes(tmp_path, mo
     assert json.loads((tmp_path / "o" / "seeds.json").read_text())["seeds"] == [0, 1]
 
 
+@pytest.mark.slow
 def test_json_prints_the_aggregate_as_strict_json(seeded, capsys):
     out, scen = seeded
     capsys.readouterr()

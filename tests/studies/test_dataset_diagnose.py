@@ -60,6 +60,7 @@ def test_a_dataset_record_becomes_the_record_modules_record(clear):
         assert rec.source == f"sample {frame.attrs['sample_id']}"
 
 
+@pytest.mark.slow
 def test_diagnose_finds_each_clear_step_with_its_side_position_and_height(clear):
     det = make("diagnose")
     seen = 0
@@ -81,6 +82,7 @@ def test_diagnose_finds_each_clear_step_with_its_side_position_and_height(clear)
     assert det.skipped == []
 
 
+@pytest.mark.slow
 def test_the_benchmark_scores_diagnose_without_a_train_split(clear):
     # Nothing to fit: the diagnosis inverts the model (the learned detectors refuse a dataset without train).
     board = run_detectors(clear, ["diagnose"], splits=("test",))

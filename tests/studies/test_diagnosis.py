@@ -113,6 +113,7 @@ def example():
     return cfg, rec, truth
 
 
+@pytest.mark.slow
 def test_diagnose_finds_the_examples_faults(example):
     """The example trip (prototype, fuzzy skyhook, realistic chain, plant 8 % heavier with 6 % softer tyres
     than the one assumed): every fault found on its guide within 5 cm and 12 % of its size (the bend, with
@@ -137,6 +138,7 @@ def test_diagnose_finds_the_examples_faults(example):
     assert d.scale["r"] == pytest.approx(1 / 0.94, rel=0.03)
 
 
+@pytest.mark.slow
 def test_accelerations_only_reads_the_sides_as_a_or_b(example):
     cfg, rec, truth = example
     d = diagnose(rec.without("strokes"), cfg)
@@ -146,6 +148,7 @@ def test_accelerations_only_reads_the_sides_as_a_or_b(example):
     assert len(missed) <= 1
 
 
+@pytest.mark.slow
 def test_round_trip_record_diagnose_faults_toml_simulate(tmp_path):
     """simulate --record (prototype) -> diagnose -> faults.toml -> the project loads and runs it, and its
     faults are the simulated ones."""

@@ -336,6 +336,7 @@ def test_dask_scheduler_address_runs_the_sweep_there(small_cases, serial_table, 
         assert _table(tmp_path) == serial_table
 
 
+@pytest.mark.slow
 def test_unreachable_scheduler_is_a_clear_error(tmp_path, small_cases):
     pytest.importorskip("distributed")
     with pytest.raises(ValueError, match="cannot reach the scheduler"):
