@@ -4,8 +4,7 @@ pybind11 (converting MuJoCo's arguments) turns a ``KeyboardInterrupt`` raised in
 ``TypeError``; a study that records a failing run as data (a sweep's case, a dataset's sample) would then
 record the user's Ctrl-C as that run's failure and go on.  Inside :func:`ctrl_c_noted` the SIGINT handler
 notes the signal before raising ``KeyboardInterrupt`` as usual, and :func:`reraise_if_interrupted` turns
-the disguised error back into the interruption.  (The dataset engine has its own copy of this,
-``hoist_mj/studies/dataset/shards.py``; this is the one to share.)
+the disguised error back into the interruption.  The sweep and the dataset engines both use it.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 <!-- Scene for the hoist: lights, cameras and shaft walls around models/hoist.xml (the default plant).
      Units: SI (m). The walls are visual only (no contact), sized here for the default run;
      hoist_mj.sim.prototype_model builds the same scene in code for any config, sized to its run
-     (tests/test_model_export.py holds the two equal). View: python -m mujoco.viewer --mjcf models/scene.xml -->
+     (tests/sim/test_model_export.py holds the two equal). View: python -m mujoco.viewer --mjcf models/scene.xml -->
 <mujoco model="hoist scene">
   <include file="hoist.xml"/>
 

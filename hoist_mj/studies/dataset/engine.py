@@ -48,6 +48,7 @@ import hoist_mj
 from hoist_mj import io_safe
 from hoist_mj.deprecation import renamed_keywords
 from hoist_mj.errors import OutputError, ParameterError
+from hoist_mj.interrupts import ctrl_c_noted
 from hoist_mj.progress import progress_bar
 from hoist_mj.studies.dataset import shards as sh
 from hoist_mj.studies.dataset.spec import ALL_SPLITS, FAULT_KINDS, FORMAT_VERSION, DatasetSpec
@@ -245,7 +246,7 @@ def build_dataset(spec: DatasetSpec, out: str | Path, exec_spec: ExecutorSpec | 
         started = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
         facts: list[dict] = []
         try:
-            with sh.ctrl_c_noted():
+            with ctrl_c_noted():
                 _run_shards(spec, out, plan, pending, exec_spec, fingerprint, code, result, facts,
                             show_progress=show_progress, on_executor=on_executor, pool=pool,
                             max_pool_restarts=max_pool_restarts)

@@ -22,21 +22,18 @@ caught on read), and the dataset's fingerprint in the file's metadata
 
 from __future__ import annotations
 
-import contextlib
 import io
 import json
 import os
-import signal
 import socket
-import threading
 import time
-from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from hoist_mj.interrupts import reraise_if_interrupted
 from hoist_mj.io_safe import dumps
 from hoist_mj.studies.dataset.draw import PARAMETER_SECTIONS, draw_sample, fault_label
 from hoist_mj.studies.dataset.record import CHANNEL_UNITS, RECORD_CHANNELS, record_channels
@@ -110,32 +107,6 @@ def run_sample(spec: DatasetSpec, i: int) -> tuple[dict, dict]:
     return row, {"engine": res.meta["engine"], "wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0}
 
 
-#: Set when this process receives Ctrl-C during a build (:func:`ctrl_c_noted`): a library call that turns the
-#: KeyboardInterrupt into another error (pybind11, converting MuJoCo's arguments, raises TypeError) must not
-#: pass for a sample's own failure.
-_CTRL_C = {"seen": False}
-
-
-@contextlib.contextmanager
-def ctrl_c_noted() -> Iterator[None]:
-    """For the block, Ctrl-C in this (main) thread is noted before it raises ``KeyboardInterrupt`` as usual."""
-    if threading.current_thread() is not threading.main_thread() or \
-            signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
-        yield  # another thread, or someone else's handler (or Ctrl-C ignored): left as it is
-        return
-
-    def note(signum, frame):
-        _CTRL_C["seen"] = True
-        raise KeyboardInterrupt
-
-    _CTRL_C["seen"] = False
-    signal.signal(signal.SIGINT, note)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
-
-
 def make_shard(task: ShardTask) -> dict:
     """Run a shard's samples; return its Parquet bytes, what failed and what the runs cost.
 
@@ -152,8 +123,7 @@ def make_shard(task: ShardTask) -> dict:
         try:
             row, fact = run_sample(task.spec, i)
         except Exception as exc:  # one sample's failure is data: the shard goes on
-            if _CTRL_C["seen"]:
-                raise KeyboardInterrupt from exc  # Ctrl-C, disguised by the call it landed in
+            reraise_if_interrupted(exc)  # Ctrl-C, disguised by the call it landed in (a TypeError)
             failed.append({"sample_id": int(i), "error": f"{type(exc).__name__}: {exc}"})
             continue
         rows.append(row)
