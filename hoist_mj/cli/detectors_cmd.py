@@ -10,6 +10,7 @@ see :mod:`hoist_mj.studies.detectors.base`).
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
 from hoist_mj.errors import ParameterError
 from hoist_mj.io_safe import check_out_dir, dumps, write_json, write_text
@@ -22,7 +23,7 @@ def add_detectors_arguments(p) -> None:
     p.add_argument("--detector", action="append", default=[], metavar="MODULE:FUNC",
                    help="add your own detector, module:function or file.py:function (repeatable)")
     p.add_argument("--splits", default="test,shift", metavar="LIST", help="splits to score (default: test,shift)")
-    p.add_argument("--limit", type=int, metavar="N",
+    p.add_argument("--limit", metavar="N",
                    help="score at most N samples per split, the first by sample id: a random subsample, the same "
                         "for every detector (default: all)")
 
@@ -42,13 +43,17 @@ def cmd_detectors(args) -> int:
                 raise ParameterError(f"--detectors: unknown detector {n!r}: allowed {', '.join(REGISTRY)}")
     extra = dict(load_user_detector(ref) for ref in args.detector)
     splits = tuple(s.strip() for s in args.splits.split(",") if s.strip())
+    limit = _limit(args.limit)
+    _check_out_outside_data(args.out, args.data)
     out = check_out_dir(args.out, "--out")
 
     def say(line: str) -> None:  # progress for people at a terminal; a log or a pipe gets the results only
         if not args.json and sys.stderr.isatty():
             print(f"  {line}", file=sys.stderr)
 
-    board = run_detectors(args.data, names, extra, splits, progress=say, limit=args.limit)
+    board = run_detectors(args.data, names, extra, splits, progress=say, limit=limit)
+    for w in board["warnings"]:
+        print(f"hoist-mj detectors: warning: {w}", file=sys.stderr)
     figures = []
     for split in board["splits"]:
         figures.append(detector_figures.confusion(board, split, out / f"confusion_{split}.png"))
@@ -63,3 +68,23 @@ def cmd_detectors(args) -> int:
     print(text)
     print(f"Wrote {out}/leaderboard.json, leaderboard.md, " + ", ".join(f.name for f in figures))
     return 0
+
+
+def _limit(text: str | None) -> int | None:
+    """``--limit``: a whole number of samples >= 1 (checked here, so a bad one is one line, not argparse's usage)."""
+    if text is None:
+        return None
+    t = str(text).strip()
+    if not (t.isascii() and t.isdigit()) or int(t) < 1:
+        raise ParameterError(f"--limit {text} is invalid: allowed a whole number of samples >= 1")
+    return int(t)
+
+
+def _check_out_outside_data(out, data) -> None:
+    """The board's files must not land in the dataset: ``pandas.read_parquet(DIR/samples)`` reads every file there."""
+    if out is None or data is None:
+        return
+    o, d = Path(out).resolve(), Path(data).resolve()
+    if o == d or d in o.parents:
+        raise ParameterError(f"--out {out} is inside the dataset --data {data}: allowed a folder outside it (the "
+                             "dataset's folders hold its own files only)")

@@ -369,7 +369,7 @@ def finalise(out: Path, spec: DatasetSpec, plan, manifest: dict) -> dict:
             for k, f in enumerate(faults):
                 labels.append({"sample_id": sid, "split": split, "fault_index": k, **f})
                 kind_counts[split][f["kind"]] += 1
-        shard_list.append({"file": f"{SAMPLES}/{path.name}", "sha256": _sha256(path), "samples": table.num_rows})
+        shard_list.append({"file": f"{SAMPLES}/{path.name}", "sha256": file_sha256(path), "samples": table.num_rows})
     with io_safe.atomic_path(out / LABELS) as tmp:
         pq.write_table(_label_table(labels), tmp, compression=sh.COMPRESSION)
     sessions = manifest.get("sessions", [])
@@ -381,7 +381,7 @@ def finalise(out: Path, spec: DatasetSpec, plan, manifest: dict) -> dict:
                            "faults_per_kind_and_split": {s: {k: kind_counts[s][k] for k in FAULT_KINDS}
                                                          for s in ALL_SPLITS},
                            "faults": len(labels), "samples_with_warnings": warned, "failed": len(failed)},
-                "failed": failed, "shards": shard_list, "labels": {"file": LABELS, "sha256": _sha256(out / LABELS)},
+                "failed": failed, "shards": shard_list, "labels": {"file": LABELS, "sha256": file_sha256(out / LABELS)},
                 "generation": {"wall_time_s": wall, "samples_run": samples_run,
                                "samples_per_minute": 60.0 * samples_run / wall if wall > 0 and samples_run else None},
                 "schema": schema_doc()}
@@ -412,7 +412,7 @@ def schema_doc() -> dict:
     return {"samples": samples, "labels": labels}
 
 
-def _sha256(path: Path) -> str:
+def file_sha256(path: Path) -> str:
     h = hashlib.sha256()
     with open(path, "rb") as fh:
         for chunk in iter(lambda: fh.read(1 << 20), b""):

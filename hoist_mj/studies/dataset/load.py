@@ -23,12 +23,16 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pyarrow as pa
 import pyarrow.parquet as pq
 
 from hoist_mj.errors import InputFileError, ParameterError
-from hoist_mj.studies.dataset.engine import MANIFEST
+from hoist_mj.studies.dataset.engine import MANIFEST, file_sha256
 from hoist_mj.studies.dataset.record import RECORD_CHANNELS
-from hoist_mj.studies.dataset.spec import ALL_SPLITS
+from hoist_mj.studies.dataset.spec import ALL_SPLITS, FORMAT_VERSION
+
+#: What a reader of ``dataset.json`` looks up (a hand-edited file lacking one is refused in one line).
+MANIFEST_KEYS = ("fingerprint", "seed", "n", "hoist_mj_version", "spec", "counts", "shards")
 
 
 def read_dataset_manifest(folder: str | Path) -> dict:
@@ -48,6 +52,16 @@ def read_dataset_manifest(folder: str | Path) -> dict:
         status = m.get("status") if isinstance(m, dict) else "?"
         raise ParameterError(f"--data {folder}: the dataset is not complete (status {status!r}): finish it with "
                              "hoist-mj dataset --resume")
+    if m.get("format") != FORMAT_VERSION:
+        # Format 1 logged other accelerations and 0 A for a sample without dampers: read as format 2, its records
+        # would be scored as something they are not.
+        raise ParameterError(f"--data {folder}: {MANIFEST} says format {m.get('format')!r}: this hoist-mj reads "
+                             f"format {FORMAT_VERSION} (docs/datasets.md); rebuild it from its spec with hoist-mj "
+                             "dataset --force")
+    missing = [k for k in MANIFEST_KEYS if k not in m]
+    if missing:
+        raise InputFileError(f"--data {folder}: {MANIFEST} has no {missing[0]!r} ({len(missing)} key(s) missing): "
+                             "allowed the file hoist-mj dataset wrote")
     return m
 
 
@@ -87,6 +101,25 @@ def shard_paths(folder: str | Path, manifest: dict) -> list[Path]:
     return paths
 
 
+def verify_shards(folder: str | Path, manifest: dict) -> list[Path]:
+    """The shard files, each checked to exist and to hold the bytes ``dataset.json`` lists (its SHA-256).
+
+    Reads every shard once: a shard truncated, edited or swapped for another since the build is found here,
+    in one line, before any detector is fitted, not scored as if it were the dataset.
+    """
+    paths = shard_paths(folder, manifest)
+    for path, entry in zip(paths, manifest["shards"]):
+        try:
+            digest = file_sha256(path)
+        except OSError as exc:
+            raise InputFileError(f"--data {folder}: shard {path} is unreadable ({exc.strerror or exc})") from None
+        if digest != entry.get("sha256"):
+            raise InputFileError(f"--data {folder}: shard {path} is not the one {MANIFEST} lists (its SHA-256 "
+                                 "differs): truncated, edited or replaced since the build; remake it with "
+                                 "hoist-mj dataset --resume")
+    return paths
+
+
 def iter_samples(folder: str | Path, splits=ALL_SPLITS, columns: list[str] | None = None,
                  manifest: dict | None = None) -> Iterator[dict]:
     """Rows (dicts) of the samples of ``splits``, shard by shard, in sample order."""
@@ -96,7 +129,12 @@ def iter_samples(folder: str | Path, splits=ALL_SPLITS, columns: list[str] | Non
     manifest = manifest or read_dataset_manifest(folder)
     want = set(splits)
     for path in shard_paths(folder, manifest):
-        table = pq.read_table(path, columns=columns, filters=[("split", "in", list(want))])
+        try:
+            table = pq.read_table(path, columns=columns, filters=[("split", "in", list(want))])
+        except (OSError, ValueError, pa.ArrowException) as exc:
+            first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            raise InputFileError(f"--data {folder}: shard {path} is unreadable ({first}); remake it with hoist-mj "
+                                 "dataset --resume") from None
         yield from table.to_pylist()
 
 

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import os
 import socket
 import time
@@ -33,6 +34,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from hoist_mj.errors import ParameterError
 from hoist_mj.interrupts import reraise_if_interrupted
 from hoist_mj.io_safe import dumps
 from hoist_mj.studies.dataset.draw import PARAMETER_SECTIONS, draw_sample, fault_label
@@ -100,11 +102,35 @@ def run_sample(spec: DatasetSpec, i: int) -> tuple[dict, dict]:
     d = draw_sample(spec, i)
     res = cosim.run(d.config, d.controller, plant_kind="prototype")
     rec = record_channels(res, d.config)
+    _check_channels(rec)
     row = {"sample_id": i, "split": d.split, **d.params, "n_faults": len(d.faults),
            "faults": [fault_label(f) for f in d.faults],
            "warnings": warning_text(run_warnings(res.meta.get("events"))), **rec}
     # CPU time besides wall time: on a shared machine the wall time counts the other work too.
     return row, {"engine": res.meta["engine"], "wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0}
+
+
+#: The largest magnitude a float32 channel holds.
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+
+
+def _check_channels(rec: dict) -> None:
+    """Refuse a record whose channels are not finite, or not finite once stored (float32 for the sensors).
+
+    A sample is data only if its file holds what was measured: a sensor noise of 1e300 m/s^2 would be stored
+    as inf, silently.  Raised as the sample's failure (the shard records it and goes on).
+    """
+    for name, v in rec.items():
+        if v is None:
+            continue
+        a = np.asarray(v, dtype=np.float64)
+        limit = math.inf if name in FLOAT64_CHANNELS else FLOAT32_MAX
+        bad = np.flatnonzero(~np.isfinite(a) | (np.abs(a) > limit))
+        if bad.size:
+            k = int(bad[0])
+            where = "" if math.isinf(limit) else f" (a float32 channel holds at most {limit:.3g})"
+            raise ParameterError(f"record channel {name!r} = {a[k]:.6g} {CHANNEL_UNITS[name]} at tick {k}: allowed "
+                                 f"finite values{where}; check the sample's [sensors] and plant")
 
 
 def make_shard(task: ShardTask) -> dict:

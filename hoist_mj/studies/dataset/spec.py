@@ -69,7 +69,7 @@ from hoist_mj.model.damper_dynamics import DamperDynamicsParams
 from hoist_mj.model.faults import Bend, Bump, Gap, Ramp, Step
 from hoist_mj.model.motion import HoistCycle
 from hoist_mj.model.params import PROFILES, HoistParams, Scenario
-from hoist_mj.model.sensors import VELOCITY_SOURCES, SensorParams
+from hoist_mj.model.sensors import VELOCITY_SOURCES, SensorParams, Sensors
 
 #: Bumped when the files a spec produces change layout: part of every dataset's fingerprint.
 FORMAT_VERSION = 2  # 2: records through hoist_mj.model.record (period-mean accelerations, no currents without dampers)
@@ -267,6 +267,9 @@ def parse_value(path: tuple[str, ...], value: Any, leaf: Leaf) -> Any:
     if sum(weights.values()) <= 0:
         raise ParameterError(f"{dotted(path)} = {value!r}: the weights sum to zero; allowed weights >= 0 with a "
                              "positive sum")
+    if not math.isfinite(sum(weights.values())):  # the draw divides by the sum: inf would draw one name only
+        raise ParameterError(f"{dotted(path)} = {value!r}: the weights sum to {sum(weights.values())}; allowed "
+                             "weights >= 0 with a finite positive sum (only their ratios matter)")
     return weights
 
 
@@ -395,6 +398,11 @@ def _unknown_key(path: tuple[str, ...], source: str, in_shift: bool = False) -> 
         return ParameterError(f"{source}: unknown fault kind {path[1]!r} in {'[shift] ' if in_shift else ''}[faults]"
                               f"{_did_you_mean(path[1], FAULT_KINDS)}; allowed {', '.join(FAULT_KINDS)} (random "
                               "irregularity and surveys are not labelled faults)")
+    if not siblings and len(path) > 2:
+        # A misspelt key whose value is a table (``controler = { none = 1 }``) flattens to a path under it: the
+        # unknown name is the first one the schema does not know.
+        known = max(k for k in range(1, len(path)) if any(p[:k] == path[:k] for p in SCHEMA))
+        return _unknown_key(path[:known + 1], source, in_shift)
     section = f"[{dotted(path[:-1])}]" if len(path) > 1 else "the top level"
     if in_shift:
         section = f"[shift] ({section})"
@@ -493,6 +501,10 @@ def _check(spec: DatasetSpec) -> list[str]:
     warnings: list[str] = []
     for shifted in (False, True) if spec.shift else (False,):
         label = "[shift] " if shifted else ""
+        total = sum(spec.kinds(shifted).values())
+        if not math.isfinite(total):
+            raise ParameterError(f"{src}: {label}the fault kind weights sum to {total}: allowed weights >= 0 with "
+                                 "a finite positive sum (only their ratios matter)")
         if not spec.kinds(shifted):
             if spec.resolved(shifted)["faults.count"][1] > 0:
                 raise ParameterError(f"{src}: {label}the fault kind weights sum to zero: allowed at least one "
@@ -529,6 +541,19 @@ def _check_models(spec: DatasetSpec, shifted: bool, label: str) -> None:
         DamperDynamicsParams(**{k.split(".")[1]: vals[k][1] for k in vals if k.startswith("damper.")})
     except ParameterError as exc:
         raise ParameterError(f"{src}: {label}the spec's extreme plant is invalid: {exc}") from None
+    try:
+        # The segment's duration against the control tick (the motion's own limits are the shortest segment's
+        # check below), and the sensors sampled at that tick: a filter cut-off above the tick's Nyquist frequency
+        # would fail every sample, not the spec.
+        sc = segment_scenario("constant", vals["motion.speed"][1], vals["motion.acceleration"][1],
+                              vals["motion.acceleration"][1], vals["motion.travel"][1], vals["segment.duration"],
+                              start_height=vals["segment.start_height"][1])
+        for end in (0, 1):
+            Sensors(SensorParams(**{k.split(".")[1]: vals[k][end] for k in vals if k.startswith("sensors.")
+                                    and k != "sensors.velocities"}), sc.control_period)
+    except ParameterError as exc:
+        raise ParameterError(f"{src}: {label}the spec's segment is invalid (segment.duration, [motion], [sensors]): "
+                             f"{exc}") from None
     for kind in spec.kinds(shifted):
         cls = FAULT_KINDS[kind]
         biggest = {f: vals[f"faults.{kind}.{f}"][1] for f in SIZE_FIELDS[kind]}

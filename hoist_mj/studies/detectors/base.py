@@ -34,10 +34,13 @@ module:attribute`` does the same from a file or module.
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Callable
 from typing import Any
 
-from hoist_mj.errors import ParameterError
+import numpy as np
+
+from hoist_mj.errors import ParameterError, UserError
 from hoist_mj.studies.dataset.spec import FAULT_KINDS
 
 SIDES_OUT = ("A", "B", "A|B")
@@ -48,7 +51,11 @@ MAIN_SIZE = {"step": "height", "bump": "height", "gap": "width", "bend": "amplit
 
 
 class CallableDetector:
-    """A plain function ``record -> list of faults`` as a detector (nothing to fit)."""
+    """A callable ``record -> list of faults`` as a detector (named for it: the callable had no ``name``).
+
+    Everything else is the callable's own: a ``fit`` (a detector object that learns but has no ``name``),
+    ``skipped``, ...; a plain function has nothing to fit.
+    """
 
     def __init__(self, fn: Callable, name: str):
         self.fn, self.name = fn, name
@@ -56,13 +63,28 @@ class CallableDetector:
     def __call__(self, record) -> list[dict]:
         return self.fn(record)
 
+    def __getattr__(self, attr: str):  # only for what the instance itself lacks
+        if attr == "fn":
+            raise AttributeError(attr)
+        return getattr(self.fn, attr)
+
 
 def as_detector(obj: Any, name: str):
-    """``obj`` as a detector named ``name``: a detector object as it is, a function wrapped."""
+    """``obj`` as a detector named ``name``: a detector object as it is, a function wrapped, a class made one of
+    (with no arguments, as :func:`.registry.register` takes a class: a factory)."""
     if not callable(obj):
         raise ParameterError(f"detector {name!r} = {obj!r} is invalid: allowed a callable record -> list of faults")
+    if isinstance(obj, type):
+        try:
+            obj = obj()
+        except Exception as exc:
+            raise UserError(f"detector {name!r}: the class {obj.__name__} cannot be made with no arguments: "
+                            f"{type(exc).__name__}: {exc}") from exc
+        if not callable(obj):
+            raise ParameterError(f"detector {name!r}: an instance of {type(obj).__name__} is not callable: allowed "
+                                 "a class whose instances take a record and return a list of faults")
     if not hasattr(obj, "name"):
-        obj = CallableDetector(obj, name) if not isinstance(obj, type) else obj
+        obj = CallableDetector(obj, name)
     return obj
 
 
@@ -89,7 +111,9 @@ def check_faults(out: Any, detector: str, sample_id: int) -> list[dict]:
             if key not in f:
                 continue
             v = f[key]
-            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+            # Any real number: Python's, or numpy's scalars (float32, int64, ...), which a detector's arithmetic
+            # gives; not a bool.
+            ok = isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_)) and math.isfinite(v)
             if key == "confidence":
                 ok = ok and 0.0 <= v <= 1.0
             if not ok:

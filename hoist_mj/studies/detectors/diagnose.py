@@ -16,8 +16,10 @@ detector schema (:mod:`.base`): ``kind``, ``side`` (``"A"``, ``"B"``, or
 ``position``, the kind's size fields (``height``, ``width``, ``amplitude``,
 ``length``; m, signed as in ``[[faults]]``) and ``confidence``.
 
-A record with a NaN or infinite cell is refused (``ParameterError`` naming the
-column and the row): that is a broken file, not a trip.  A record the diagnosis
+A record with a NaN or infinite cell, a column that is not numeric, or no
+``position_m`` (the nominal plant's hoisting cycle is not the sample's) is
+refused (``ParameterError`` naming the column, and the row): that is a broken
+file, not a trip.  A record the diagnosis
 cannot use at all -- one that travels less than the shoe
 spacing, so no stretch of guide is passed by both shoe levels, or one of fewer
 than three samples -- gives no faults, and the reason is kept in
@@ -37,15 +39,21 @@ from hoist_mj.studies.detectors.base import SIZE_KEYS
 def record_from_frame(frame) -> Record:
     """A dataset record (DataFrame of record channels) as a :class:`Record`; strokes or currents only if all four."""
     cols = set(frame.columns)
-    missing = [c for c in (TIME, ACC_TOP, ACC_BOTTOM) if c not in cols]
+    # position_m too: without it a diagnosis falls back on the plant's hoisting cycle, and the nominal plant's
+    # cycle is not the sample's (its speed and start height were drawn), so every fault would be put elsewhere.
+    missing = [c for c in (TIME, POSITION, ACC_TOP, ACC_BOTTOM) if c not in cols]
     sid = frame.attrs.get("sample_id", "?") if hasattr(frame, "attrs") else "?"
     source = f"sample {sid}"
     if missing:
-        raise ParameterError(f"{source}: record column {missing[0]!r} is missing: a record needs {TIME}, {ACC_TOP}, "
-                             f"{ACC_BOTTOM} (docs/record.md)")
+        raise ParameterError(f"{source}: record column {missing[0]!r} is missing: a dataset record needs {TIME}, "
+                             f"{POSITION}, {ACC_TOP}, {ACC_BOTTOM} (docs/record.md)")
 
     def col(name):
-        v = np.asarray(frame[name].to_numpy(), dtype=float)
+        try:
+            v = np.asarray(frame[name].to_numpy(), dtype=float)
+        except (TypeError, ValueError):
+            raise ParameterError(f"{source}: record column {name!r} is not numeric (dtype {frame[name].dtype}): "
+                                 f"allowed numbers in {UNITS[name]}") from None
         bad = np.flatnonzero(~np.isfinite(v))
         if bad.size:
             raise ParameterError(f"{source}: record column {name!r} is {v[bad[0]]} at row {bad[0]}: allowed finite "
@@ -56,7 +64,7 @@ def record_from_frame(frame) -> Record:
         return np.column_stack([col(c) for c in names]) if all(c in cols for c in names) else None
 
     return Record(time=col(TIME), acc_top=col(ACC_TOP), acc_bottom=col(ACC_BOTTOM),
-                  position=col(POSITION) if POSITION in cols else None, strokes=group(STROKES),
+                  position=col(POSITION), strokes=group(STROKES),
                   currents=group(CURRENTS), source=source)
 
 

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from hoist_mj.errors import ParameterError, UserError
-from hoist_mj.studies.dataset.load import read_dataset_manifest, records, shard_paths
+from hoist_mj.studies.dataset.load import read_dataset_manifest, records, verify_shards
 from hoist_mj.studies.dataset.spec import ALL_SPLITS, FAULT_KINDS
 from hoist_mj.studies.detectors.base import as_detector, check_faults
 from hoist_mj.studies.detectors.registry import REGISTRY, make
@@ -53,13 +53,22 @@ def run_detectors(data: str | Path, names: Sequence[str] | None = None, extra: d
     """
     if limit is not None and (isinstance(limit, bool) or not isinstance(limit, int) or limit < 1):
         raise ParameterError(f"--limit {limit!r} is invalid: allowed a whole number of samples >= 1")
-    manifest = read_dataset_manifest(data)
-    shard_paths(data, manifest)  # every shard there before anything is fitted
+    splits = list(splits)
     for s in splits:
         if s not in ALL_SPLITS:
             raise ParameterError(f"--splits {s!r} is invalid: allowed {', '.join(ALL_SPLITS)}")
+    if not splits:
+        raise ParameterError(f"--splits: no split to score: allowed one or more of {', '.join(ALL_SPLITS)}")
+    twice = sorted({s for s in splits if splits.count(s) > 1})
+    if twice:  # scored twice, a detector's record count and time per record would be wrong
+        raise ParameterError(f"--splits {','.join(splits)!r}: {', '.join(twice)} given twice: allowed each split once")
+    manifest = read_dataset_manifest(data)
+    verify_shards(data, manifest)  # every shard there and unchanged before anything is fitted
     say = progress or (lambda line: None)
     names = list(REGISTRY) if names is None else list(names)
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ParameterError(f"--detectors: {', '.join(map(repr, twice))} given twice: allowed each detector once")
     detectors = {n: make(n) for n in names}
     for n, d in (extra or {}).items():
         if n in detectors:
@@ -67,6 +76,11 @@ def run_detectors(data: str | Path, names: Sequence[str] | None = None, extra: d
         detectors[n] = as_detector(d, n)
     if not detectors:
         raise ParameterError("no detector to score: allowed at least one of the registry's or --detector")
+    warnings = []
+    learners = [n for n, d in detectors.items() if hasattr(d, "fit")]
+    if "train" in splits and learners:
+        warnings.append(f"--splits train: {', '.join(map(repr, learners))} fitted on the train split: their "
+                        "scores there are not held out (score test or shift to compare detectors)")
     counts = manifest["counts"]
     info: dict[str, dict] = {}
     for n, det in detectors.items():
@@ -79,13 +93,13 @@ def run_detectors(data: str | Path, names: Sequence[str] | None = None, extra: d
                 det.fit(records(data, ["train"], manifest=manifest))
             except UserError:
                 raise
-            except Exception as exc:
-                raise UserError(f"detector {n!r} failed to fit: {type(exc).__name__}: {exc}") from exc
+            except (Exception, SystemExit) as exc:
+                raise UserError(f"detector {n!r} failed to fit: {_failure(exc)}") from exc
         info[n] = {"fit_s": time.perf_counter() - t0, "predict_s": 0.0, "records": 0,
                    "doc": (type(det).__doc__ or "").strip().splitlines()[0] if type(det).__doc__ else ""}
     board: dict = {"dataset": {"folder": str(data), "fingerprint": manifest["fingerprint"], "seed": manifest["seed"],
                                "n": manifest["n"], "counts": counts, "hoist_mj_version": manifest["hoist_mj_version"]},
-                   "match_tolerance_m": MATCH_TOLERANCE, "detectors": info, "splits": {}}
+                   "match_tolerance_m": MATCH_TOLERANCE, "detectors": info, "warnings": warnings, "splits": {}}
     for split in splits:
         available = counts["per_split"][split]
         scored = available if limit is None else min(limit, available)
@@ -104,8 +118,8 @@ def run_detectors(data: str | Path, names: Sequence[str] | None = None, extra: d
                     out = det(record.copy(deep=True))
                 except UserError:
                     raise
-                except Exception as exc:
-                    raise UserError(f"detector {n!r} failed on sample {sid}: {type(exc).__name__}: {exc}") from exc
+                except (Exception, SystemExit) as exc:  # a detector's exit() is its failure, not the command's
+                    raise UserError(f"detector {n!r} failed on sample {sid}: {_failure(exc)}") from exc
                 info[n]["predict_s"] += time.perf_counter() - t0
                 info[n]["records"] += 1
                 tallies[n].add(labels, check_faults(out, n, sid), km)
@@ -123,6 +137,13 @@ def run_detectors(data: str | Path, names: Sequence[str] | None = None, extra: d
             i["skipped"] = len(skipped)
             i["skipped_examples"] = [f"sample {sid}: {why}" for sid, why in skipped[:5]]
     return board
+
+
+def _failure(exc: BaseException) -> str:
+    """What a detector's exception says, in one line (``SystemExit``: the code it exited with)."""
+    if isinstance(exc, SystemExit):
+        return f"it called exit({exc.code!r})"
+    return f"{type(exc).__name__}: {exc}"
 
 
 def _f(x, fmt: str, scale: float = 1.0) -> str:
@@ -155,6 +176,7 @@ def board_markdown(board: dict) -> str:
             r = sb["detectors"][n]["recall_per_kind"]
             lines.append(f"| `{n}` | " + " | ".join(_f(r[k], ".2f") for k in FAULT_KINDS) + " |")
         lines += [""]
+    lines += [f"**Warning:** {w}" for w in board.get("warnings", [])] + ([""] if board.get("warnings") else [])
     blind = [f"`{n}` could not use {i['skipped']} record(s) (no fault reported there; e.g. "
              f"{i['skipped_examples'][0]})" for n, i in board["detectors"].items() if i.get("skipped")]
     if blind:
