@@ -21,7 +21,8 @@ def add_detectors_arguments(p) -> None:
     p.add_argument("--data", required=True, metavar="DIR", help="a dataset folder written by hoist-mj dataset")
     p.add_argument("--detectors", metavar="LIST", help="comma-separated registry names (default: all registered)")
     p.add_argument("--detector", action="append", default=[], metavar="MODULE:FUNC",
-                   help="add your own detector, module:function or file.py:function (repeatable)")
+                   help="add your own detector, module:function or file.py:function (a function, a detector "
+                        "object, or a class made with no arguments; repeatable, each name once)")
     p.add_argument("--splits", default="test,shift", metavar="LIST", help="splits to score (default: test,shift)")
     p.add_argument("--limit", metavar="N",
                    help="score at most N samples per split, the first by sample id: a random subsample, the same "
@@ -41,7 +42,13 @@ def cmd_detectors(args) -> int:
         for n in names:
             if n not in REGISTRY:
                 raise ParameterError(f"--detectors: unknown detector {n!r}: allowed {', '.join(REGISTRY)}")
-    extra = dict(load_user_detector(ref) for ref in args.detector)
+    extra: dict = {}
+    for ref in args.detector:
+        name, det = load_user_detector(ref)
+        if name in extra:  # a dict would keep the last one, and score one detector where two were asked for
+            raise ParameterError(f"--detector {ref!r}: a detector named {name!r} is already given: allowed each name "
+                                 "once (rename one of the functions)")
+        extra[name] = det
     splits = tuple(s.strip() for s in args.splits.split(",") if s.strip())
     limit = _limit(args.limit)
     _check_out_outside_data(args.out, args.data)

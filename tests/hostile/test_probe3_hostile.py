@@ -208,6 +208,15 @@ def test_a_detector_class_from_the_command_line_is_a_factory_as_register_takes_i
     _one_line(capsys, "detector 'Needy': the class Needy cannot be made with no arguments", "TypeError")
 
 
+def test_two_detectors_of_one_name_are_refused_not_one_dropped(tmp_path, data, capsys):
+    # Was: --detector a.py:detect --detector b.py:detect scored b's alone, under the name both share.
+    for name, answer in (("a", "[]"), ("b", "[{'kind': 'step', 'side': 'A', 'position': 1.0}]")):
+        (tmp_path / f"{name}.py").write_text(f"def detect(record):\n    return {answer}\n")
+    assert _detectors(tmp_path, "--data", str(data), "--detectors", "", "--detector", f"{tmp_path / 'a.py'}:detect",
+                      "--detector", f"{tmp_path / 'b.py'}:detect") == 2
+    _one_line(capsys, "a detector named 'detect' is already given")
+
+
 @pytest.mark.parametrize("where", ["call", "fit"])
 def test_a_detector_that_calls_exit_is_one_line_not_a_silent_exit(tmp_path, data, where, capsys):
     # Was: the command exited with the detector's code (3), no message, no board.

@@ -28,7 +28,8 @@ and ``size``, the kind's main size).
 Registry.  :data:`REGISTRY` maps a name to a factory (no arguments) of a
 detector; the benchmark runs every registered one.  :func:`register` adds
 yours (a callable or a factory), the command line's ``--detector
-module:attribute`` does the same from a file or module.
+module:attribute`` does the same from a file or module (a class there is a
+factory too: made once, with no arguments).
 """
 
 from __future__ import annotations
