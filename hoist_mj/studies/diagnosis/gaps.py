@@ -39,6 +39,7 @@ widths come out.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 
 import numpy as np
@@ -81,6 +82,17 @@ WIDTH_WEIGHTS = {"top": 2.0, "bottom": 1.0}
 #: Widths (m) reported are held within this range (the calibration's, widened).
 WIDTH_RANGE = (0.005, 0.06)
 LEVELS = ("top", "bottom")
+
+
+@dataclasses.dataclass(frozen=True)
+class Gates:
+    """The three significance gates (robust sigmas) a joint must clear: the two crossings' sum
+    (``threshold``), the upper crossing (``top_min``) and the lower one (``level_min``); the defaults are the
+    module's ``THRESHOLD``, ``TOP_MIN`` and ``LEVEL_MIN`` (scripts/study_gap_gates.py varies them)."""
+
+    threshold: float = THRESHOLD
+    top_min: float = TOP_MIN
+    level_min: float = LEVEL_MIN
 
 
 @functools.lru_cache(maxsize=8)
@@ -139,11 +151,13 @@ def _spike_sum(acc: np.ndarray, dt: float) -> np.ndarray:
 
 
 def find_gaps(record, ch, hoist, found: list[tuple[Template, str]], lo: float, hi: float,
-              currents: np.ndarray | None = None) -> list[FoundFault]:
+              currents: np.ndarray | None = None, gates: Gates | None = None) -> list[FoundFault]:
     """The open joints of ``record`` between heights ``lo`` and ``hi`` (m), given the faults already found.
 
-    ``currents``: the dampers' effective currents (A, ``(n, 4)``), or None for no damper fitted.
+    ``currents``: the dampers' effective currents (A, ``(n, 4)``), or None for no damper fitted.  ``gates``:
+    the significance gates (default :class:`Gates`, the module's constants).
     """
+    gates = gates or Gates()
     dt = record.dt
     sums = {"top": _spike_sum(record.acc_top - np.mean(record.acc_top), dt),
             "bottom": _spike_sum(record.acc_bottom - np.mean(record.acc_bottom), dt)}
@@ -158,7 +172,7 @@ def find_gaps(record, ch, hoist, found: list[tuple[Template, str]], lo: float, h
     for sign, side in ((1.0, "A"), (-1.0, "B")):
         qt, qb = sign * q["top"], sign * q["bottom"]
         zt, zb = ch.z["top"], ch.z["bottom"]
-        peaks = np.flatnonzero((qt > TOP_MIN) & moving & (zt > lo) & (zt < hi)
+        peaks = np.flatnonzero((qt > gates.top_min) & moving & (zt > lo) & (zt < hi)
                                & (qt >= np.roll(qt, 1)) & (qt >= np.roll(qt, -1)))
         taken: list[float] = []
         for k in peaks[np.argsort(-qt[peaks])]:
@@ -169,7 +183,7 @@ def find_gaps(record, ch, hoist, found: list[tuple[Template, str]], lo: float, h
             if b <= a:
                 continue
             j = a + int(np.argmax(qb[a:b]))
-            if qb[j] < LEVEL_MIN or qt[k] + qb[j] < THRESHOLD or qb[j] > RATIO_MAX * qt[k] + RATIO_SLACK:
+            if qb[j] < gates.level_min or qt[k] + qb[j] < gates.threshold or qb[j] > RATIO_MAX * qt[k] + RATIO_SLACK:
                 continue
             # A crossing while the other shoe level is at a found fault reads that fault's knock (the two
             # patterns are far from orthogonal): such a joint is not told apart.
@@ -184,7 +198,7 @@ def find_gaps(record, ch, hoist, found: list[tuple[Template, str]], lo: float, h
             # The knock comes at the far edge: the joint starts one width below it.
             position = 0.5 * (z + float(zb[j])) - width
             significance = float(qt[k] + qb[j])
-            conf = float(1.0 - np.exp(-max(significance - 0.75 * THRESHOLD, 0.0) / 2.0))
+            conf = float(1.0 - np.exp(-max(significance - 0.75 * gates.threshold, 0.0) / 2.0))
             out.append(found_from_template(Template("gap", position, 0.0, width), side, conf,
                                            {"significance": round(significance, 2),
                                             "knock_top_sigma": round(float(qt[k]), 2),
