@@ -180,20 +180,23 @@ def choose(grid: list[dict], current: dict) -> dict | None:
 
 
 def table(grid: list[dict], current: dict, chosen: dict | None) -> str:
-    head = ("| sum | upper | lower | mode | joints >= 20 mm found / true | joint recall >= 20 mm | joint recall all "
-            "| joint precision >= 20 mm | joint precision all | false joints | precision | recall | "
-            "precision, every fault | recall, every fault |")
-    out = [head, "|" + "---|" * (head.count("|") - 1)]
+    """One row per setting; each cell "with strokes / accelerations only"."""
+    n = current["scores"]["strokes"]["joints_20mm_true"]
+    out = [f"| sum | upper | lower | joints >= 20 mm found (of {n}) | joint recall, all widths | joint precision "
+           "(>= 20 mm) | false joints (all widths) | precision | recall | precision, every fault | "
+           "recall, every fault |", "|" + "---|" * 11]
+
+    def cell(r, key, fmt):
+        return " / ".join(format(r["scores"][m][key], fmt) for m in MODES)
+
     for r in grid:
         g = r["gates"]
         mark = " (current)" if r is current else (" (chosen)" if r is chosen else "")
-        for mode in MODES:
-            s = r["scores"][mode]
-            out.append(f"| {g['threshold']:g}{mark} | {g['top_min']:g} | {g['level_min']:g} | {mode} | "
-                       f"{s['joints_20mm_found']}/{s['joints_20mm_true']} | {s['joint_recall_20mm']:.3f} | "
-                       f"{s['joint_recall_all']:.3f} | {s['joint_precision_20mm']:.3f} | "
-                       f"{s['joint_precision_all']:.3f} | {s['joints_found_false']} | {s['precision']:.3f} | "
-                       f"{s['recall']:.3f} | {s['precision_all']:.3f} | {s['recall_all']:.3f} |")
+        out.append(f"| {g['threshold']:g}{mark} | {g['top_min']:g} | {g['level_min']:g} | "
+                   f"{cell(r, 'joints_20mm_found', 'd')} | {cell(r, 'joint_recall_all', '.3f')} | "
+                   f"{cell(r, 'joint_precision_20mm', '.3f')} | {cell(r, 'joints_found_false', 'd')} | "
+                   f"{cell(r, 'precision', '.3f')} | {cell(r, 'recall', '.3f')} | "
+                   f"{cell(r, 'precision_all', '.3f')} | {cell(r, 'recall_all', '.3f')} |")
     return "\n".join(out)
 
 
@@ -213,6 +216,10 @@ def main() -> None:
             setting = ()
         if len(setting) != 3 or not all(0.0 <= x < 1e3 for x in setting):
             p.error(f"--detail {args.detail!r}: allowed three numbers SUM,UPPER,LOWER in robust sigmas, 0-1000")
+    if args.shafts < 1:
+        p.error(f"--shafts {args.shafts}: allowed a whole number of shafts >= 1")
+    if args.first_seed < 0:
+        p.error(f"--first-seed {args.first_seed}: allowed a seed >= 0")
     if args.first_seed + args.shafts > 1000:
         p.error(f"--first-seed {args.first_seed} with --shafts {args.shafts} reaches seed "
                 f"{args.first_seed + args.shafts - 1}; allowed the development seeds below 1000 only (the "
@@ -248,7 +255,8 @@ def main() -> None:
     print(f"Seeds {args.first_seed}-{args.first_seed + args.shafts - 1} (development), "
           f"{sum(len(s['truth']) for s in shafts)} faults, "
           f"{sum(f.kind == 'gap' for s in shafts for f in s['truth'])} open joints; "
-          f"precision and recall on the target population unless 'every fault'.\n")
+          f"precision and recall on the target population unless 'every fault'; each cell with strokes / "
+          f"accelerations only.\n")
     print(table(grid, current, chosen))
     print()
     print("chosen: " + (", ".join(f"{k} {v:g}" for k, v in chosen["gates"].items()) if chosen

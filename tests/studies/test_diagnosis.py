@@ -254,3 +254,33 @@ def test_faults_toml_keeps_only_faults_that_can_coexist(example):
     b = dataclasses.replace(_found("step", "A", 30.5, height=0.004), confidence=0.5)
     fcfg, refused, _ = faults_config(rec, cfg, [a, b])
     assert [f.kind for f in fcfg.faults] == ["bump"] and len(refused) == 1 and "overlaps" in refused[0]["reason"]
+
+
+@pytest.mark.slow
+def test_open_joint_gates_are_the_modules_constants_and_bind(example, monkeypatch):
+    """find_gaps's default Gates are THRESHOLD, TOP_MIN and LEVEL_MIN; every joint it reports at looser gates
+    clears them; at gates nothing reaches it reports none (scripts/study_gap_gates.py relies on all three)."""
+    from hoist_mj.studies.diagnosis import gaps
+
+    cfg, rec, truth = example
+    captured = {}
+    real = gaps.find_gaps
+
+    def spy(*args, **kwargs):
+        captured["args"], captured["kwargs"] = args, kwargs
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(gaps, "find_gaps", spy)
+    d = diagnose(rec, cfg)
+    assert gaps.Gates() == gaps.Gates(gaps.THRESHOLD, gaps.TOP_MIN, gaps.LEVEL_MIN)
+    own = [f for f in d.faults if f.kind == "gap"]
+    again = real(*captured["args"], **captured["kwargs"], gates=gaps.Gates())
+    assert own and sorted(f.position for f in again) == [f.position for f in own]
+    loose = gaps.Gates(threshold=6.0, top_min=4.0, level_min=1.5)
+    found = real(*captured["args"], **captured["kwargs"], gates=loose)
+    assert len(found) >= len(own)
+    for f in found:
+        d = f.details
+        assert d["knock_top_sigma"] >= loose.top_min and d["knock_bottom_sigma"] >= loose.level_min
+        assert d["significance"] >= loose.threshold - 0.01
+    assert real(*captured["args"], **captured["kwargs"], gates=gaps.Gates(threshold=1e3)) == []
