@@ -14,7 +14,7 @@ import signal
 import threading
 from collections.abc import Iterator
 
-_SEEN = {"ctrl_c": False}
+_SEEN = {"ctrl_c": False, "active": False}
 
 
 @contextlib.contextmanager
@@ -33,11 +33,23 @@ def ctrl_c_noted() -> Iterator[None]:
         raise KeyboardInterrupt
 
     _SEEN["ctrl_c"] = False
+    _SEEN["active"] = True
     signal.signal(signal.SIGINT, note)
     try:
         yield
     finally:
         signal.signal(signal.SIGINT, signal.default_int_handler)
+        _SEEN["active"] = False
+
+
+def raise_if_noted() -> None:
+    """Raise ``KeyboardInterrupt`` if Ctrl-C was noted in the current :func:`ctrl_c_noted` block.
+
+    For the places a long run passes often (between compiled calls): a Ctrl-C whose ``KeyboardInterrupt``
+    was swallowed (raised inside a destructor, ``__del__``, where Python prints "Exception ignored" and
+    goes on: llvmlite's do this while numba loads) stops the run there instead of being lost."""
+    if _SEEN["active"] and _SEEN["ctrl_c"]:
+        raise KeyboardInterrupt
 
 
 def interrupted() -> bool:

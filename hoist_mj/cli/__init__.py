@@ -3,7 +3,14 @@
 try:
     # The console script imports this package before it calls main(): a Ctrl-C while the command line's
     # modules load (numba, MuJoCo, scipy: seconds on a loaded machine) is an interruption, not a traceback.
-    from hoist_mj.cli.main import main
+    # Inside ctrl_c_noted a Ctrl-C that a destructor swallows (llvmlite's, while numba loads, print
+    # "Exception ignored" and go on) is still noted, and stops the command here.
+    from hoist_mj.interrupts import ctrl_c_noted, interrupted
+
+    with ctrl_c_noted():
+        from hoist_mj.cli.main import main
+    if interrupted():
+        raise KeyboardInterrupt
 except KeyboardInterrupt:
     import sys
 

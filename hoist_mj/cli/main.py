@@ -29,6 +29,7 @@ from hoist_mj.cli.common import rerun_path as _rerun_path
 from hoist_mj.cli.common import strict_arg as _strict_arg
 from hoist_mj.cli.common import warn as _warn
 from hoist_mj.errors import ParameterError, UserError
+from hoist_mj.interrupts import ctrl_c_noted, interrupted
 from hoist_mj.io_safe import check_out_dir, check_out_file, write_json
 from hoist_mj.progress import Progress
 
@@ -433,6 +434,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    # Ctrl-C is noted as well as raised for the whole command: one that a destructor swallows (numba's
+    # llvmlite objects print "Exception ignored" and go on) stops the run between compiled calls, or at
+    # the end (hoist_mj/interrupts.py), instead of being lost.
+    with ctrl_c_noted():
+        return _run_command(argv)
+
+
+def _run_command(argv) -> int:
     try:
         # Building the parser imports every command's module (scipy among them: seconds on a loaded machine).
         parser = build_parser()
@@ -448,7 +457,10 @@ def main(argv=None) -> int:
             # Only render needs OpenGL: a MUJOCO_GL this machine cannot load must not stop the others.
             from hoist_mj.views.gl import import_mujoco_without_gl
             import_mujoco_without_gl()
-        return args.func(args)
+        code = args.func(args)
+        if interrupted() and code != 130:  # noted, and swallowed before the command could see it
+            raise KeyboardInterrupt
+        return code
     except UserError as exc:
         # The known family (hoist_mj.errors): the message says what to change.
         print(f"hoist-mj {args.command}: error: {exc}", file=sys.stderr)

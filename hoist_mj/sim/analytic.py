@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from hoist_mj.errors import ParameterError
+from hoist_mj.interrupts import raise_if_noted
 from hoist_mj.model.guide import sampled_excitation, shoe_excitation, shoe_side_signs
 from hoist_mj.model.params import Config
 from hoist_mj.model.statespace import (
@@ -187,6 +188,7 @@ class _CompiledAnalytic:
             k1 = min(k0 + step, n)
             al.run_ticks(k0, k1, p["A"], p["B"], p["MT"], p["S"], p["G"], p["W"], p["E"], p["r_acc"], p["side"],
                          chain_iw, chain_w, z, p["dt_preload_kr_cr"], scalars, per_shoe, stop)
+            raise_if_noted()  # a Ctrl-C some destructor swallowed (hoist_mj/interrupts.py)
             if stop[0] == 1:
                 k = int(stop[1])
                 refused(chain_w[W_COMMAND:W_COMMAND + 4].copy(), k)

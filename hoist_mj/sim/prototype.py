@@ -18,6 +18,7 @@ import mujoco
 import numpy as np
 
 from hoist_mj.errors import PrototypeDiverged
+from hoist_mj.interrupts import raise_if_noted
 from hoist_mj.model.guide import SHOE_SIDES, SIDE_SIGN, guide_profiles, shoe_excitation, shoe_heights
 from hoist_mj.model.motion import HoistCycle
 from hoist_mj.model.params import Config
@@ -371,6 +372,7 @@ class _CompiledPrototype:
                 if progress is not None:
                     k1 = min(k1, ((k + _PROGRESS_EVERY - 1) // _PROGRESS_EVERY) * _PROGRESS_EVERY + 1)
             ticks(k, k1)
+            raise_if_noted()  # a Ctrl-C some destructor swallowed (hoist_mj/interrupts.py)
             if prepare and k1 < n:
                 plant.k = k1
                 plant.prepare_tick()

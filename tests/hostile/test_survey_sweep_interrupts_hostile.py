@@ -116,3 +116,68 @@ def test_ctrl_c_while_the_console_script_imports_is_one_line(tmp_path, delay):
     _, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 130, stderr
     assert "interrupted" in stderr and "Traceback" not in stderr
+
+
+# A Ctrl-C whose KeyboardInterrupt is raised inside a destructor is swallowed by Python ("Exception ignored
+# in ...": llvmlite's ObjectRef.__del__ does this while numba loads): it must still stop the command.
+_SWALLOWED = '''
+import os, signal, sys, time
+
+
+class Swallows:
+    def __del__(self):
+        os.kill(os.getpid(), signal.SIGINT)  # the handler runs inside __del__: its KeyboardInterrupt is ignored
+        time.sleep(0.05)
+
+
+def swallow():
+    Swallows()
+'''
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("plant_kind", ["analytic", "prototype"])
+def test_a_ctrl_c_a_destructor_swallows_stops_the_run_at_the_next_compiled_call(plant_kind):
+    code = _SWALLOWED + f'''
+import time
+from hoist_mj.interrupts import ctrl_c_noted
+from hoist_mj.model.config_io import config_from_dict
+from hoist_mj.sim import loop
+
+cfg = config_from_dict({{"scenario": {{"duration": 600.0}}}})
+loop.run(config_from_dict({{"scenario": {{"duration": 0.05}}}}), "none", plant_kind="{plant_kind}")  # kernels loaded
+with ctrl_c_noted():
+    swallow()
+    t0 = time.perf_counter()
+    try:
+        loop.run(cfg, "none", plant_kind="{plant_kind}")
+    except KeyboardInterrupt:
+        print(f"stopped after {{time.perf_counter() - t0:.3f}} s")
+        sys.exit(130)
+print("ran to the end")
+'''
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
+                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    assert proc.returncode == 130, (proc.stdout, proc.stderr)
+    assert "Exception ignored" in proc.stderr  # the interrupt was indeed swallowed where it landed
+    assert float(proc.stdout.split()[2]) < 30.0  # at the next compiled call, not after 600 s of shaft
+
+
+@pytest.mark.slow
+def test_a_ctrl_c_a_destructor_swallows_during_a_command_exits_130_with_one_line():
+    code = _SWALLOWED + '''
+import importlib
+cli_main = importlib.import_module("hoist_mj.cli.main")
+
+def quiet_command(args):
+    swallow()
+    return 0
+
+cli_main.COMMANDS["simulate"] = (quiet_command,) + cli_main.COMMANDS["simulate"][1:]
+sys.exit(cli_main.main(["simulate"]))
+'''
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    assert proc.returncode == 130, (proc.stdout, proc.stderr)
+    lines = [ln for ln in proc.stderr.splitlines() if ln.startswith("hoist-mj")]
+    assert lines == ["hoist-mj simulate: interrupted"], proc.stderr
