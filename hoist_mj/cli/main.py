@@ -418,8 +418,21 @@ COMMANDS = {
 }
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """argparse with the project's error policy: a bad command line is one line naming the option, the value
+    and what is allowed (argparse prints its usage block first; ``--help`` still shows it)."""
+
+    _ALLOWED = {"invalid int value": "allowed: a whole number", "invalid float value": "allowed: a number"}
+
+    def error(self, message: str):
+        for kind, allowed in self._ALLOWED.items():
+            if kind in message:
+                message = f"{message} ({allowed})"
+        self.exit(2, f"{self.prog}: error: {message}; `{self.prog} --help` lists the options\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="hoist-mj",
         description="Virtual prototype for semi-active MR-damper vibration control of a mine hoisting container.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)

@@ -96,3 +96,23 @@ def test_a_folder_where_a_result_file_is_expected_is_called_a_folder(tmp_path):
         SimResult.load(tmp_path / "run.npz")
     with pytest.raises(InputFileError, match=r"gone\.npz: no such file"):
         SimResult.load(tmp_path / "gone.npz")
+
+
+@pytest.mark.parametrize("argv, needles", [
+    (["dataset", "--spec", "x.toml", "--n", "abc"], ["--n", "'abc'", "a whole number"]),
+    (["sweep", "--grid", "g.toml", "--workers", "1.5"], ["--workers", "'1.5'", "a whole number"]),
+    (["render", "--fps", "fast"], ["--fps", "'fast'", "a number"]),
+    (["simulate", "--bogus"], ["unrecognized arguments: --bogus"]),
+    (["nosuchcmd"], ["invalid choice: 'nosuchcmd'", "'simulate'"]),
+    (["dataset"], ["required", "--spec"]),
+])
+def test_a_bad_command_line_is_one_line_naming_the_option_and_what_is_allowed(capsys, argv, needles):
+    """argparse printed its usage block before the error: several lines, and for a number not what is allowed."""
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1, err
+    assert err.startswith("hoist-mj") and "error:" in err and "--help" in err
+    for needle in needles:
+        assert needle in err, (needle, err)
