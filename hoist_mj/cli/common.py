@@ -44,6 +44,8 @@ def dump(obj) -> str:
 
 #: Exit status of a run that finished but whose events carry warnings, under ``--strict``.
 EXIT_WARNINGS = 3
+#: Exit status after Ctrl-C: a shell's 128 + SIGINT (2), what it reports for a process SIGINT killed.
+EXIT_INTERRUPTED = 130
 
 
 def warn(args, warnings: list[str]) -> int:

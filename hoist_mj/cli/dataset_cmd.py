@@ -11,11 +11,10 @@ import os
 import sys
 from pathlib import Path
 
+from hoist_mj.cli.common import EXIT_INTERRUPTED
 from hoist_mj.errors import ParameterError
 from hoist_mj.io_safe import dumps
 
-#: Exit status after Ctrl-C (128 + SIGINT, as a shell reports it).
-EXIT_INTERRUPTED = 130
 #: Failed samples printed one per line on stderr; the rest are counted (all are in dataset.json).
 MAX_FAILURE_LINES = 20
 

@@ -78,13 +78,17 @@ def cmd_detectors(args) -> int:
 
 
 def _limit(text: str | None) -> int | None:
-    """``--limit``: a whole number of samples >= 1 (checked here, so a bad one is one line, not argparse's usage)."""
+    """``--limit`` as a whole number >= 1, checked before ``--out`` is made (the check run_detectors makes)."""
+    from hoist_mj.studies.detectors.leaderboard import check_limit
+
     if text is None:
         return None
-    t = str(text).strip()
-    if not (t.isascii() and t.isdigit()) or int(t) < 1:
-        raise ParameterError(f"--limit {text} is invalid: allowed a whole number of samples >= 1")
-    return int(t)
+    try:
+        limit = int(text)
+    except ValueError:
+        raise ParameterError(f"--limit {text} is invalid: allowed a whole number of samples >= 1") from None
+    check_limit(limit)
+    return limit
 
 
 def _check_out_outside_data(out, data) -> None:

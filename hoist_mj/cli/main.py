@@ -16,7 +16,10 @@ from pathlib import Path
 
 from hoist_mj import __version__
 from hoist_mj.cli import dataset_cmd, detectors_cmd, diagnose_cmd
-from hoist_mj.cli.common import EXIT_WARNINGS  # noqa: F401 (the names the command modules used to import from here)
+from hoist_mj.cli.common import (
+    EXIT_INTERRUPTED,
+    EXIT_WARNINGS,  # noqa: F401 (the names the command modules used to import from here)
+)
 from hoist_mj.cli.common import common_args as _common
 from hoist_mj.cli.common import controller_names as _controller_names
 from hoist_mj.cli.common import dump as _dump
@@ -460,7 +463,7 @@ def _run_command(argv) -> int:
         parser = build_parser()
     except KeyboardInterrupt:
         print("hoist-mj: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     args = parser.parse_args(argv)
     try:
         if COMMANDS[args.command][2] is not None:
@@ -471,7 +474,7 @@ def _run_command(argv) -> int:
             from hoist_mj.views.gl import import_mujoco_without_gl
             import_mujoco_without_gl()
         code = args.func(args)
-        if interrupted() and code != 130:  # noted, and swallowed before the command could see it
+        if interrupted() and code != EXIT_INTERRUPTED:  # noted, and swallowed before the command could see it
             raise KeyboardInterrupt
         return code
     except UserError as exc:
@@ -484,7 +487,7 @@ def _run_command(argv) -> int:
         return 2
     except KeyboardInterrupt:
         print(f"hoist-mj {args.command}: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     except Exception:
         # Anything else is a bug: show where it happened.
         print(f"hoist-mj {args.command}: internal error, please report it with the traceback below "

@@ -12,6 +12,8 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from hoist_mj.cli.common import EXIT_INTERRUPTED
+from hoist_mj.cli.common import EXIT_WARNINGS as EXIT_WARNING  # the command's name for it
 from hoist_mj.errors import ParameterError
 from hoist_mj.io_safe import dumps
 from hoist_mj.model.config_io import config_to_dict, load_config
@@ -30,10 +32,6 @@ from hoist_mj.studies.sweep import (
 from hoist_mj.studies.sweep.events import warning_text
 from hoist_mj.studies.sweep.store import update_manifest
 
-#: Exit status of a run whose cases all finished, some with a warning, under ``--strict``.
-EXIT_WARNING = 3
-#: Exit status after Ctrl-C (128 + SIGINT, as a shell reports it).
-EXIT_INTERRUPTED = 130
 #: Warnings printed one per line on stderr; the rest are counted (all are in results.csv).
 MAX_WARNING_LINES = 20
 

@@ -61,12 +61,21 @@ def files_read(config: dict, overrides: Iterable[tuple[str, Any]] = ()) -> list[
     return sorted({str(t["file"]) for t in tables if isinstance(t, dict) and isinstance(t.get("file"), str)})
 
 
+def file_sha256(path: str | Path) -> str:
+    """SHA-256 (hex) of a file's bytes, read in 1 MiB chunks (a dataset's shards are megabytes each)."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
 def file_digests(paths: Iterable[str]) -> tuple[tuple[str, str], ...]:
     """``((path, SHA-256 of its bytes), ...)``; a file that cannot be read is an :class:`InputFileError`."""
     out = []
     for p in paths:
         try:
-            out.append((p, hashlib.sha256(Path(p).read_bytes()).hexdigest()))
+            out.append((p, file_sha256(p)))
         except OSError as exc:
             raise InputFileError(f"{p}: cannot read the file this run depends on: {exc.strerror or exc}") from None
     return tuple(out)

@@ -29,7 +29,7 @@ VOLATILE = ("wall_time_s",)
 
 def _assert_manifest_agrees(out) -> str:
     """sweep.json says what results.csv holds; returns its status."""
-    from hoist_mj.studies.sweep.store import file_sha256
+    from hoist_mj.studies.cache_key import file_sha256
 
     m = sweep.read_manifest(out)
     csv_path = out / "results.csv"

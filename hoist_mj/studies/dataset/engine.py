@@ -31,7 +31,6 @@ from __future__ import annotations
 import concurrent.futures as cf
 import contextlib
 import datetime as _dt
-import hashlib
 import os
 import re
 import shutil
@@ -50,6 +49,7 @@ from hoist_mj.deprecation import renamed_keywords
 from hoist_mj.errors import OutputError, ParameterError
 from hoist_mj.interrupts import ctrl_c_noted
 from hoist_mj.progress import progress_bar
+from hoist_mj.studies.cache_key import file_sha256
 from hoist_mj.studies.dataset import shards as sh
 from hoist_mj.studies.dataset.spec import ALL_SPLITS, FAULT_KINDS, FORMAT_VERSION, DatasetSpec
 from hoist_mj.studies.sweep import folder
@@ -412,9 +412,3 @@ def schema_doc() -> dict:
     return {"samples": samples, "labels": labels}
 
 
-def file_sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()

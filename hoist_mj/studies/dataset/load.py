@@ -27,7 +27,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from hoist_mj.errors import InputFileError, ParameterError
-from hoist_mj.studies.dataset.engine import MANIFEST, file_sha256
+from hoist_mj.studies.cache_key import file_sha256
+from hoist_mj.studies.dataset.engine import MANIFEST
 from hoist_mj.studies.dataset.record import RECORD_CHANNELS
 from hoist_mj.studies.dataset.spec import ALL_SPLITS, FORMAT_VERSION
 

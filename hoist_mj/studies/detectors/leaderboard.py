@@ -51,8 +51,7 @@ def run_detectors(data: str | Path, names: Sequence[str] | None = None, extra: d
     limit : score at most this many samples per split, the first by sample id (a sample's split is drawn
         from (seed, i), so they are a random subsample of it); every detector scores the same ones.  None: all.
     """
-    if limit is not None and (isinstance(limit, bool) or not isinstance(limit, int) or limit < 1):
-        raise ParameterError(f"--limit {limit!r} is invalid: allowed a whole number of samples >= 1")
+    check_limit(limit)
     splits = list(splits)
     for s in splits:
         if s not in ALL_SPLITS:
@@ -137,6 +136,12 @@ def run_detectors(data: str | Path, names: Sequence[str] | None = None, extra: d
             i["skipped"] = len(skipped)
             i["skipped_examples"] = [f"sample {sid}: {why}" for sid, why in skipped[:5]]
     return board
+
+
+def check_limit(limit) -> None:
+    """Refuse a ``limit`` (samples per split) that is not a whole number >= 1 (``None``: no limit)."""
+    if limit is not None and (isinstance(limit, bool) or not isinstance(limit, int) or limit < 1):
+        raise ParameterError(f"--limit {limit!r} is invalid: allowed a whole number of samples >= 1")
 
 
 def _failure(exc: BaseException) -> str:

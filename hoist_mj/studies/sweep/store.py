@@ -96,9 +96,6 @@ def write_csv(path: Path, header: list[str], rows: Iterable[list[str]]) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
-def file_sha256(path: Path) -> str:
-    """SHA-256 (hex) of a file's bytes."""
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 class RowAppender:
