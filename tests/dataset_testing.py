@@ -43,6 +43,22 @@ def write_spec(folder: Path, text: str = SMALL_SPEC, name: str = "spec.toml") ->
     return path
 
 
+def edit_spec(old: str, new: str, text: str = SMALL_SPEC) -> str:
+    """``text`` with its first ``old`` replaced by ``new`` (``old`` must be there: a bad-spec case edits something)."""
+    assert old in text, old
+    return text.replace(old, new, 1)
+
+
+def build_serial(folder: Path, text: str = SMALL_SPEC, out_name: str = "out"):
+    """Write ``text`` as the spec in ``folder`` and build its dataset in ``folder / out_name`` on one worker,
+    without a progress bar; return ``(spec, the build's DatasetResult)``."""
+    from hoist_mj.studies.dataset import build_dataset, load_spec
+    from hoist_mj.studies.sweep import ExecutorSpec
+
+    spec = load_spec(write_spec(folder, text))
+    return spec, build_dataset(spec, Path(folder) / out_name, ExecutorSpec(workers=1), show_progress=False)
+
+
 def dataset_bytes(out: Path) -> dict[str, str]:
     """SHA-256 of every shard and of labels.parquet: what "the same dataset" means byte for byte."""
     files = sorted((Path(out) / "samples").glob("part-*.parquet")) + [Path(out) / "labels.parquet"]

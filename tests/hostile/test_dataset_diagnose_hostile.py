@@ -5,17 +5,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from dataset_testing import write_spec
+from dataset_testing import build_serial, write_spec
 
 from hoist_mj.cli.main import main
 from hoist_mj.errors import ParameterError
-from hoist_mj.studies.dataset import build_dataset, load_spec
+from hoist_mj.studies.dataset import load_spec
 from hoist_mj.studies.dataset.load import as_record, nominal_config, records
 from hoist_mj.studies.dataset.shards import run_sample
 from hoist_mj.studies.detectors import run_detectors
 from hoist_mj.studies.detectors.base import check_faults
 from hoist_mj.studies.detectors.registry import make
-from hoist_mj.studies.sweep import ExecutorSpec
 
 #: Two 3 s segments, one clear step each (10-15 mm), one without dampers and one semi-active.
 STEPS = """\
@@ -46,8 +45,7 @@ shift = 0.0
 @pytest.fixture(scope="module")
 def steps(tmp_path_factory):
     folder = tmp_path_factory.mktemp("dsdiagh")
-    spec = load_spec(write_spec(folder, STEPS))
-    build_dataset(spec, folder / "out", ExecutorSpec(workers=1), show_progress=False)
+    build_serial(folder, STEPS)
     return folder / "out", list(records(folder / "out", ["test"]))
 
 

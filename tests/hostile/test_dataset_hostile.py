@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 from dataset_testing import SMALL_SPEC, dataset_bytes, write_spec
+from dataset_testing import edit_spec as _edit
 
 from hoist_mj.cli.main import main
 from hoist_mj.errors import OutputError
@@ -36,9 +37,6 @@ def clean(tmp_path_factory):
 
 
 # --------------------------------------------------------------------------- bad specs: one line naming the key
-def _edit(old: str, new: str) -> str:
-    assert old in SMALL_SPEC, old
-    return SMALL_SPEC.replace(old, new, 1)
 
 
 BAD_SPECS = {

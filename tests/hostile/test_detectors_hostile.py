@@ -5,11 +5,9 @@ from __future__ import annotations
 import json
 
 import pytest
-from dataset_testing import SMALL_SPEC, write_spec
+from dataset_testing import SMALL_SPEC, build_serial
 
 from hoist_mj.cli.main import main
-from hoist_mj.studies.dataset import build_dataset, load_spec
-from hoist_mj.studies.sweep import ExecutorSpec
 
 SPEC = (SMALL_SPEC.replace("n = 4", "n = 6").replace("train = 0.5", "train = 0.5")
         .replace("validation = 0.25", "validation = 0.0").replace("test = 0.25", "test = 0.5"))
@@ -18,8 +16,7 @@ SPEC = (SMALL_SPEC.replace("n = 4", "n = 6").replace("train = 0.5", "train = 0.5
 @pytest.fixture(scope="module")
 def data(tmp_path_factory):
     folder = tmp_path_factory.mktemp("data")
-    spec = load_spec(write_spec(folder, SPEC))
-    build_dataset(spec, folder / "data", ExecutorSpec(workers=1), show_progress=False)
+    build_serial(folder, SPEC, "data")
     return folder / "data"
 
 
@@ -114,8 +111,7 @@ def test_bad_arguments_are_one_line(tmp_path, data, argv, needle, capsys):
 
 def test_a_dataset_without_train_samples_cannot_fit_a_learning_detector(tmp_path, capsys):
     text = SPEC.replace("train = 0.5", "train = 0.0").replace("test = 0.5", "test = 1.0")
-    spec = load_spec(write_spec(tmp_path, text))
-    build_dataset(spec, tmp_path / "d", ExecutorSpec(workers=1), show_progress=False)
+    build_serial(tmp_path, text, "d")
     assert _detectors(tmp_path, "--data", str(tmp_path / "d"), "--detectors", "sklearn_classifier") == 2
     _one_line(capsys, "has no train sample")
 

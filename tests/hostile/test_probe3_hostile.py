@@ -13,7 +13,8 @@ import warnings
 
 import numpy as np
 import pytest
-from dataset_testing import SMALL_SPEC, dataset_bytes, write_spec
+from dataset_testing import SMALL_SPEC, build_serial, dataset_bytes, write_spec
+from dataset_testing import edit_spec as _edit
 
 from hoist_mj.cli.main import main
 from hoist_mj.errors import InputFileError, ParameterError
@@ -32,8 +33,7 @@ SPEC = (SMALL_SPEC.replace("n = 4", "n = 8").replace("validation = 0.25", "valid
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
     folder = tmp_path_factory.mktemp("probe3")
-    spec = load_spec(write_spec(folder, SPEC))
-    build_dataset(spec, folder / "data", ExecutorSpec(workers=1), show_progress=False)
+    spec, _ = build_serial(folder, SPEC, "data")
     return spec, folder / "data"
 
 
@@ -262,9 +262,6 @@ def test_diagnose_refuses_a_record_without_position_or_with_a_column_of_text(dat
 
 
 # --------------------------------------------------------------------------- the dataset spec
-def _edit(old: str, new: str) -> str:
-    assert old in SMALL_SPEC, old
-    return SMALL_SPEC.replace(old, new, 1)
 
 
 BAD_SPECS = {

@@ -3,15 +3,13 @@
 from __future__ import annotations
 
 import pytest
-from dataset_testing import write_spec
+from dataset_testing import build_serial
 
-from hoist_mj.studies.dataset import build_dataset, load_spec
 from hoist_mj.studies.dataset.load import records
 from hoist_mj.studies.detectors import run_detectors
 from hoist_mj.studies.detectors.base import check_faults
 from hoist_mj.studies.detectors.diagnose import record_from_frame
 from hoist_mj.studies.detectors.registry import REGISTRY, make
-from hoist_mj.studies.sweep import ExecutorSpec
 
 #: Three 3 s segments with one clear step each (8-15 mm): what a model-based diagnosis must find.
 CLEAR_STEPS = """\
@@ -42,8 +40,7 @@ shift = 0.0
 @pytest.fixture(scope="module")
 def clear(tmp_path_factory):
     folder = tmp_path_factory.mktemp("dsdiag")
-    spec = load_spec(write_spec(folder, CLEAR_STEPS))
-    build_dataset(spec, folder / "out", ExecutorSpec(workers=1), show_progress=False)
+    build_serial(folder, CLEAR_STEPS)
     return folder / "out"
 
 

@@ -6,13 +6,12 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
-from dataset_testing import write_spec
+from dataset_testing import build_serial
 
 from hoist_mj.cli.main import main
 from hoist_mj.model.config_io import config_to_toml
 from hoist_mj.model.record import CURRENTS, STROKES, read_record
-from hoist_mj.studies.dataset import RECORD_CHANNELS, build_dataset, draw_sample, load_spec
-from hoist_mj.studies.sweep import ExecutorSpec
+from hoist_mj.studies.dataset import RECORD_CHANNELS, draw_sample
 
 #: Two 2 s segments on the prototype with the realistic chain: one without dampers, one semi-active.
 SPEC = """\
@@ -47,8 +46,7 @@ shift = 0.0
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
     folder = tmp_path_factory.mktemp("dsrec")
-    spec = load_spec(write_spec(folder, SPEC))
-    build_dataset(spec, folder / "out", ExecutorSpec(workers=1), show_progress=False)
+    spec, _ = build_serial(folder, SPEC)
     return spec, folder, pd.read_parquet(folder / "out" / "samples")
 
 

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
-from dataset_testing import SMALL_SPEC, write_spec
+from dataset_testing import SMALL_SPEC, build_serial
 
 from hoist_mj.cli.main import main
 from hoist_mj.model.config_io import default_config
@@ -17,13 +17,12 @@ from hoist_mj.model.faults import Step
 from hoist_mj.model.params import Config
 from hoist_mj.model.sensors import SensorParams
 from hoist_mj.sim import loop
-from hoist_mj.studies.dataset import build_dataset, load_spec, record_channels
+from hoist_mj.studies.dataset import record_channels
 from hoist_mj.studies.dataset.load import as_record, records
 from hoist_mj.studies.detectors import REGISTRY, board_markdown, check_faults, register, run_detectors, unregister
 from hoist_mj.studies.detectors.base import MAIN_SIZE
 from hoist_mj.studies.detectors.events import Prepared, candidates
 from hoist_mj.studies.detectors.scoring import Tally, match
-from hoist_mj.studies.sweep import ExecutorSpec
 
 #: Ten short samples, every split but validation drawn (test and shift need samples to score).
 DETECTOR_SPEC = (SMALL_SPEC.replace("n = 4", "n = 10").replace("train = 0.5", "train = 0.6")
@@ -34,8 +33,7 @@ DETECTOR_SPEC = (SMALL_SPEC.replace("n = 4", "n = 10").replace("train = 0.5", "t
 @pytest.fixture(scope="module")
 def data(tmp_path_factory):
     folder = tmp_path_factory.mktemp("detectors")
-    spec = load_spec(write_spec(folder, DETECTOR_SPEC))
-    res = build_dataset(spec, folder / "data", ExecutorSpec(workers=1), show_progress=False)
+    _, res = build_serial(folder, DETECTOR_SPEC, "data")
     per = res.manifest["counts"]["per_split"]
     assert per["train"] and per["test"] and per["shift"], per
     return folder / "data"
