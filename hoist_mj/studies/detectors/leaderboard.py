@@ -23,6 +23,8 @@ from hoist_mj.studies.detectors.registry import REGISTRY, make
 from hoist_mj.studies.detectors.scoring import MATCH_TOLERANCE, Tally, size_edges
 
 DEFAULT_SPLITS = ("test", "shift")
+#: Skipped records a board quotes per detector (their count is always there): enough to see the reasons.
+SKIPPED_EXAMPLES = 5
 
 
 def _km(record) -> float:
@@ -134,7 +136,7 @@ def run_detectors(data: str | Path, names: Sequence[str] | None = None, extra: d
         skipped = getattr(det, "skipped", None)
         if skipped is not None:  # records the detector could not use at all (it reported no fault there)
             i["skipped"] = len(skipped)
-            i["skipped_examples"] = [f"sample {sid}: {why}" for sid, why in skipped[:5]]
+            i["skipped_examples"] = [f"sample {sid}: {why}" for sid, why in skipped[:SKIPPED_EXAMPLES]]
     return board
 
 
