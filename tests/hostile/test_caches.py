@@ -41,3 +41,20 @@ def test_editing_a_profile_csv_between_runs_is_never_a_cache_hit(tmp_path, toml)
                           show_progress=False)
     fresh = summarize(loop.run(cfg, "none", plant_kind="analytic"), cfg)["impact_peak"]
     assert res.skipped == [] and res.records[0]["metrics"]["impact_peak"] == fresh != old_peak
+
+
+def test_a_file_a_run_depends_on_that_is_a_folder_missing_or_edited_is_named_or_rehashed(tmp_path):
+    """The one content hash (cache_key.file_sha256, read in chunks) on what a user may point a profile at."""
+    from hoist_mj.errors import InputFileError
+    from hoist_mj.studies.cache_key import file_digests, file_sha256
+
+    for path, why in ((tmp_path, "Is a directory"), (tmp_path / "missing.csv", "No such file")):
+        with pytest.raises(InputFileError, match=f"{path}: cannot read the file this run depends on: {why}"):
+            file_digests([str(path)])
+    big = tmp_path / "big.csv"  # more than one 1 MiB chunk: the streamed digest is the whole file's
+    data = bytes(range(256)) * 9000
+    big.write_bytes(data)
+    import hashlib
+    assert file_sha256(big) == hashlib.sha256(data).hexdigest()
+    big.write_bytes(data[:-1] + b"x")  # edited between two runs: another digest
+    assert file_sha256(big) != hashlib.sha256(data).hexdigest()

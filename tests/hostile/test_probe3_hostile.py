@@ -81,6 +81,19 @@ def test_bad_split_detector_and_limit_lists_are_one_line(tmp_path, data, argv, n
     assert not (tmp_path / "out" / "leaderboard.json").exists()
 
 
+@pytest.mark.parametrize("text, ok", [(" 3 ", True), ("99999999999999999999", True), ("3.0", False), ("-0", False),
+                                      ("", False)])
+def test_limit_takes_whole_numbers_only_and_is_refused_before_out_is_made(tmp_path, data, text, ok, capsys):
+    out = tmp_path / "out"
+    rc = main(["detectors", "--data", str(data), "--out", str(out), "--detectors", "threshold_peak",
+               "--splits", "test", "--limit", text])
+    if ok:
+        assert rc == 0 and (out / "leaderboard.json").exists()
+    else:
+        assert rc == 2 and not out.exists()
+        _one_line(capsys, "allowed a whole number of samples >= 1")
+
+
 @pytest.mark.parametrize("where", [".", "samples", "samples/../board"])
 def test_an_out_folder_inside_the_dataset_is_refused_and_the_dataset_untouched(tmp_path, copy, where, capsys):
     # Was: the board and its figures written into the dataset; in samples/ they broke
