@@ -57,7 +57,26 @@ def interrupted() -> bool:
     return _SEEN["ctrl_c"]
 
 
+def is_disguised_interrupt(exc: BaseException) -> bool:
+    """Whether ``exc`` is a Ctrl-C in disguise: noted in the current block, or a ``KeyboardInterrupt`` in its chain.
+
+    pybind11 turns a ``KeyboardInterrupt`` raised while an extension module initialises (``import mujoco``
+    runs ``mujoco._specs``' init) into ``ImportError: initialization failed`` whose cause is the interrupt;
+    outside a :func:`ctrl_c_noted` block only the chain tells (a Ctrl-C noted in an earlier block is not
+    this error's)."""
+    if _SEEN["active"] and _SEEN["ctrl_c"]:
+        return True
+    seen: set[int] = set()
+    link: BaseException | None = exc
+    while link is not None and id(link) not in seen:
+        if isinstance(link, KeyboardInterrupt):
+            return True
+        seen.add(id(link))
+        link = link.__cause__ or link.__context__
+    return False
+
+
 def reraise_if_interrupted(exc: BaseException) -> None:
     """Raise ``KeyboardInterrupt`` (from ``exc``) if Ctrl-C arrived: ``exc`` is then its disguise."""
-    if _SEEN["ctrl_c"]:
+    if is_disguised_interrupt(exc):
         raise KeyboardInterrupt from exc

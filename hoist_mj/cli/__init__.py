@@ -5,10 +5,16 @@ try:
     # modules load (numba, MuJoCo, scipy: seconds on a loaded machine) is an interruption, not a traceback.
     # Inside ctrl_c_noted a Ctrl-C that a destructor swallows (llvmlite's, while numba loads, print
     # "Exception ignored" and go on) is still noted, and stops the command here.
-    from hoist_mj.interrupts import ctrl_c_noted, interrupted
+    from hoist_mj.interrupts import ctrl_c_noted, interrupted, is_disguised_interrupt
 
     with ctrl_c_noted():
-        from hoist_mj.cli.main import main
+        try:
+            from hoist_mj.cli.main import main
+        except ImportError as exc:
+            # ``import mujoco`` (a pybind11 module's init) turns a Ctrl-C into ImportError("initialization failed").
+            if is_disguised_interrupt(exc):
+                raise KeyboardInterrupt from exc
+            raise
     if interrupted():
         raise KeyboardInterrupt
 except KeyboardInterrupt:

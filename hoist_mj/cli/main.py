@@ -32,7 +32,7 @@ from hoist_mj.cli.common import rerun_path as _rerun_path
 from hoist_mj.cli.common import strict_arg as _strict_arg
 from hoist_mj.cli.common import warn as _warn
 from hoist_mj.errors import ParameterError, UserError
-from hoist_mj.interrupts import ctrl_c_noted, interrupted
+from hoist_mj.interrupts import ctrl_c_noted, interrupted, is_disguised_interrupt
 from hoist_mj.io_safe import check_out_dir, check_out_file, write_json
 from hoist_mj.progress import Progress
 
@@ -464,6 +464,11 @@ def _run_command(argv) -> int:
     except KeyboardInterrupt:
         print("hoist-mj: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except ImportError as exc:
+        if not is_disguised_interrupt(exc):  # an extension module's init turns Ctrl-C into ImportError
+            raise
+        print("hoist-mj: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
     args = parser.parse_args(argv)
     try:
         if COMMANDS[args.command][2] is not None:
@@ -488,7 +493,11 @@ def _run_command(argv) -> int:
     except KeyboardInterrupt:
         print(f"hoist-mj {args.command}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
-    except Exception:
+    except Exception as exc:
+        if is_disguised_interrupt(exc):
+            # A Ctrl-C that the call it landed in turned into another error (``import mujoco``: ImportError).
+            print(f"hoist-mj {args.command}: interrupted", file=sys.stderr)
+            return EXIT_INTERRUPTED
         # Anything else is a bug: show where it happened.
         print(f"hoist-mj {args.command}: internal error, please report it with the traceback below "
               f"(hoist-mj {__version__})", file=sys.stderr)

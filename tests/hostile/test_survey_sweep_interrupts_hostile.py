@@ -3,6 +3,7 @@ failed case and went on."""
 
 from __future__ import annotations
 
+import importlib
 import json
 import os
 import signal
@@ -181,3 +182,77 @@ sys.exit(cli_main.main(["simulate"]))
     assert proc.returncode == 130, (proc.stdout, proc.stderr)
     lines = [ln for ln in proc.stderr.splitlines() if ln.startswith("hoist-mj")]
     assert lines == ["hoist-mj simulate: interrupted"], proc.stderr
+
+
+# pybind11 turns a Ctrl-C that lands while an extension module initialises (``import mujoco`` runs
+# ``mujoco._specs``' init) into ``ImportError: initialization failed`` caused by the KeyboardInterrupt: the
+# console script printed "internal error" with a traceback and exited 1 (seen in CI, the 1.5 s case above).
+def _disguised_import_error():
+    try:
+        raise KeyboardInterrupt
+    except KeyboardInterrupt as ki:
+        try:
+            raise ImportError("initialization failed") from ki
+        except ImportError as exc:
+            return exc
+
+
+def test_an_import_error_caused_by_ctrl_c_is_a_disguised_interrupt_and_a_plain_one_is_not():
+    from hoist_mj.interrupts import is_disguised_interrupt
+
+    assert is_disguised_interrupt(_disguised_import_error())
+    assert not is_disguised_interrupt(ImportError("initialization failed"))
+    looped = ValueError("a chain that loops")
+    looped.__context__ = TypeError("back")
+    looped.__context__.__context__ = looped
+    assert not is_disguised_interrupt(looped)  # ends, and says no
+
+
+def test_a_command_whose_import_ctrl_c_disguised_exits_130_with_one_line(monkeypatch, capsys):
+    cli_main = importlib.import_module("hoist_mj.cli.main")
+
+    def command(args):
+        raise _disguised_import_error()
+
+    monkeypatch.setitem(cli_main.COMMANDS, "simulate", (command,) + cli_main.COMMANDS["simulate"][1:])
+    assert cli_main.main(["simulate"]) == 130
+    assert capsys.readouterr().err.splitlines() == ["hoist-mj simulate: interrupted"]
+
+
+def test_a_plain_import_error_in_a_command_is_still_an_internal_error(monkeypatch, capsys):
+    cli_main = importlib.import_module("hoist_mj.cli.main")
+
+    def command(args):
+        raise ImportError("a real missing module")
+
+    monkeypatch.setitem(cli_main.COMMANDS, "simulate", (command,) + cli_main.COMMANDS["simulate"][1:])
+    assert cli_main.main(["simulate"]) == 1
+    err = capsys.readouterr().err
+    assert "internal error" in err and "a real missing module" in err
+
+
+_IMPORT_DISGUISED = '''
+import sys
+
+
+class CtrlCWhileImporting:
+    """Stands for a Ctrl-C landing in a pybind11 module's init while the command line's modules load."""
+
+    def find_spec(self, name, path=None, target=None):
+        if name == "hoist_mj.cli.main":
+            try:
+                raise KeyboardInterrupt
+            except KeyboardInterrupt as ki:
+                raise ImportError("initialization failed") from ki
+        return None
+
+
+sys.meta_path.insert(0, CtrlCWhileImporting())
+import hoist_mj.cli  # noqa: E402
+'''
+
+
+def test_ctrl_c_disguised_while_the_console_script_imports_exits_130_with_one_line():
+    proc = subprocess.run([sys.executable, "-c", _IMPORT_DISGUISED], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 130, proc.stderr
+    assert proc.stderr.splitlines() == ["hoist-mj: interrupted"]
