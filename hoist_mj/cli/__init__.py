@@ -10,8 +10,9 @@ try:
     with ctrl_c_noted():
         try:
             from hoist_mj.cli.main import main
-        except ImportError as exc:
-            # ``import mujoco`` (a pybind11 module's init) turns a Ctrl-C into ImportError("initialization failed").
+        except Exception as exc:
+            # ``import mujoco`` (a pybind11 module's init) turns a Ctrl-C into ImportError("initialization
+            # failed"); any other error the Ctrl-C caused is its disguise too.
             if is_disguised_interrupt(exc):
                 raise KeyboardInterrupt from exc
             raise

@@ -464,7 +464,7 @@ def _run_command(argv) -> int:
     except KeyboardInterrupt:
         print("hoist-mj: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
-    except ImportError as exc:
+    except Exception as exc:
         if not is_disguised_interrupt(exc):  # an extension module's init turns Ctrl-C into ImportError
             raise
         print("hoist-mj: interrupted", file=sys.stderr)
