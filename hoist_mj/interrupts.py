@@ -14,7 +14,7 @@ import signal
 import threading
 from collections.abc import Iterator
 
-_SEEN = {"ctrl_c": False, "active": False}
+_SEEN = {"ctrl_c": False, "active": False, "depth": 0}
 
 
 @contextlib.contextmanager
@@ -22,9 +22,10 @@ def ctrl_c_noted() -> Iterator[None]:
     """For the block, Ctrl-C in this (main) thread is noted before it raises ``KeyboardInterrupt`` as usual.
 
     In another thread, or when SIGINT has someone else's handler (or is ignored: a background job), the
-    handler is left as it is."""
-    if threading.current_thread() is not threading.main_thread() or \
-            signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+    handler is left as it is.  The outermost block forgets a Ctrl-C noted before it, whatever the handler:
+    in a process that had one (a Python session, a test run) and now ignores SIGINT, the stale note made
+    every later command end as interrupted."""
+    if threading.current_thread() is not threading.main_thread():
         yield
         return
 
@@ -32,14 +33,21 @@ def ctrl_c_noted() -> Iterator[None]:
         _SEEN["ctrl_c"] = True
         raise KeyboardInterrupt
 
-    _SEEN["ctrl_c"] = False
-    _SEEN["active"] = True
-    signal.signal(signal.SIGINT, note)
+    if _SEEN["depth"] == 0:
+        _SEEN["ctrl_c"] = False
+    install = signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    was_active = _SEEN["active"]
+    _SEEN["depth"] += 1
+    if install:
+        _SEEN["active"] = True
+        signal.signal(signal.SIGINT, note)
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
-        _SEEN["active"] = False
+        _SEEN["depth"] -= 1
+        if install:
+            signal.signal(signal.SIGINT, signal.default_int_handler)
+            _SEEN["active"] = was_active
 
 
 def raise_if_noted() -> None:

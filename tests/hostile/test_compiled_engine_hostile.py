@@ -80,6 +80,13 @@ def test_ctrl_c_stops_a_long_compiled_run_between_chunks_and_the_model_is_left_u
     config = with_overrides(default_config(), {"scenario.duration": 60.0})
     plant = make_plant(config, "prototype")
     flags = plant.model.opt.disableflags
+    # Ctrl-C at its default, as a session started from a terminal has it (a background job, this suite run
+    # with nohup, ignores it), and the kernels loaded first: a Ctrl-C landing while numba loads them is
+    # raised inside llvmlite's destructors and swallowed, which only a ctrl_c_noted block (the command
+    # line's) catches (tests/hostile/test_survey_sweep_interrupts_hostile.py).
+    loop.run(with_overrides(default_config(), SHORT), "skyhook", make_plant(with_overrides(default_config(), SHORT),
+                                                                          "prototype"))
+    inherited = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT))
     timer.start()
     try:
@@ -87,6 +94,7 @@ def test_ctrl_c_stops_a_long_compiled_run_between_chunks_and_the_model_is_left_u
             loop.run(config, "skyhook", plant)
     finally:
         timer.cancel()
+        signal.signal(signal.SIGINT, inherited)
     # Stopped inside the run (the compiled loop returns every 1000 ticks), not after it:
     # a finished run leaves the plant at its last tick.
     assert plant.k != config.scenario.n_ticks

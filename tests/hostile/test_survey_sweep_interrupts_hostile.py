@@ -256,3 +256,49 @@ def test_ctrl_c_disguised_while_the_console_script_imports_exits_130_with_one_li
     proc = subprocess.run([sys.executable, "-c", _IMPORT_DISGUISED], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 130, proc.stderr
     assert proc.stderr.splitlines() == ["hoist-mj: interrupted"]
+
+
+def test_a_ctrl_c_noted_in_an_earlier_block_does_not_end_a_later_command_run_with_ctrl_c_ignored(monkeypatch,
+                                                                                                   capsys):
+    """A process that had a Ctrl-C noted (a Python session, this suite) and then ignores SIGINT (a background
+    job): the outermost block did not forget the old note, so every later command ended "interrupted"."""
+    from hoist_mj.interrupts import ctrl_c_noted, interrupted
+
+    cli_main = importlib.import_module("hoist_mj.cli.main")
+    monkeypatch.setitem(cli_main.COMMANDS, "simulate", (lambda args: 0,) + cli_main.COMMANDS["simulate"][1:])
+    inherited = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt), ctrl_c_noted():
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(1.0)  # the handler runs here
+        assert interrupted()  # the last block's Ctrl-C, as the console script reads it after its block
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        assert cli_main.main(["simulate"]) == 0
+        assert not interrupted()
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        assert cli_main.main(["simulate"]) == 0
+    finally:
+        signal.signal(signal.SIGINT, inherited)
+    assert "interrupted" not in capsys.readouterr().err
+
+
+def test_nested_blocks_keep_the_outer_note_and_put_the_handler_back():
+    from hoist_mj.interrupts import ctrl_c_noted, interrupted, raise_if_noted
+
+    inherited = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with ctrl_c_noted():
+            outer = signal.getsignal(signal.SIGINT)
+            assert outer is not signal.default_int_handler
+            with pytest.raises(KeyboardInterrupt):
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(1.0)
+            with ctrl_c_noted():  # an inner block (the sweep's, inside the command's) does not forget it
+                assert interrupted() and signal.getsignal(signal.SIGINT) is outer
+                with pytest.raises(KeyboardInterrupt):
+                    raise_if_noted()
+            assert signal.getsignal(signal.SIGINT) is outer
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+        raise_if_noted()  # outside every block: nothing to raise
+    finally:
+        signal.signal(signal.SIGINT, inherited)
