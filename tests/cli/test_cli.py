@@ -5,7 +5,6 @@ import json
 import os
 import subprocess
 import sys
-import time
 
 import pytest
 from plants import ONE_ROW_FIT
@@ -105,6 +104,17 @@ def _one_row(height: float | None = None, duration: float | None = None) -> str:
     return text
 
 
+# The command line with the simulation replaced by an exit: a check meant to come before the run fails
+# (exit 1, "the run started") if the run is reached, whatever the machine's speed.
+_NEVER_RUNS = ("import sys; from hoist_mj.sim import loop; "
+               "loop.run = lambda *a, **k: sys.exit('the run started'); "
+               "from hoist_mj.cli.main import main; sys.exit(main(sys.argv[1:]))")
+
+
+def _run_without_the_run(*args):
+    return subprocess.run([sys.executable, "-c", _NEVER_RUNS, *args], capture_output=True, text=True)
+
+
 def _one_line(r, *needles):
     assert r.returncode == 2, r.stderr
     assert "Traceback" not in r.stderr and r.stderr.strip().count("\n") == 0, r.stderr
@@ -164,9 +174,7 @@ def test_bad_arguments_are_refused_in_one_line(tmp_path, args, needles):
 def test_out_is_checked_before_the_run(tmp_path, out, needles):
     (tmp_path / "FILE").write_text("x")
     out = out.replace("FILE", str(tmp_path / "FILE"))
-    t0 = time.perf_counter()
-    _one_line(_run("simulate", "--out", out), *needles)
-    assert time.perf_counter() - t0 < 20  # refused before the 8 s scenario runs (a run takes longer)
+    _one_line(_run_without_the_run("simulate", "--out", out), *needles)  # refused before the run
     assert list(tmp_path.iterdir()) == [tmp_path / "FILE"]
 
 
@@ -373,7 +381,6 @@ def test_every_folder_output_is_checked_before_anything(tmp_path, command):
 @pytest.mark.slow
 @pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="needs Linux /proc (a folder nobody can write into)")
 def test_an_unwritable_out_is_reported_before_the_run(tmp_path):
-    t0 = time.perf_counter()
-    _one_line(_run("simulate", "--out", "/proc/hoist-mj-out"), "--out /proc/hoist-mj-out: cannot create the folder")
-    _one_line(_run("simulate", "--out", "/proc/self"), "--out /proc/self: cannot write into the folder")
-    assert time.perf_counter() - t0 < 20
+    _one_line(_run_without_the_run("simulate", "--out", "/proc/hoist-mj-out"),
+              "--out /proc/hoist-mj-out: cannot create the folder")
+    _one_line(_run_without_the_run("simulate", "--out", "/proc/self"), "--out /proc/self: cannot write into the folder")

@@ -202,13 +202,16 @@ def test_a_huge_file_is_refused_before_it_is_read(tmp_path, capsys, monkeypatch,
 
 
 # --------------------------------------------------------------------------- outputs
-def test_out_is_checked_before_the_work(tmp_path, capsys, trip):
+def test_out_is_checked_before_the_work(tmp_path, capsys, trip, monkeypatch):
     path = _write(tmp_path, trip)
     (tmp_path / "FILE").write_text("x")
-    t0 = time.perf_counter()
+
+    def read_record(*args, **kwargs):
+        raise AssertionError("the record was read before --out was checked")
+
+    monkeypatch.setattr(record_module, "read_record", read_record)  # the work starts by reading the record
     assert main(["diagnose", str(path), "--out", str(tmp_path / "FILE")]) == 2
     assert "is a file" in one_line_error(capsys)
-    assert time.perf_counter() - t0 < 10
 
 
 def test_a_full_disk_for_the_outputs_is_one_line(tmp_path, capsys, monkeypatch, trip):
