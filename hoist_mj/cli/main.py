@@ -16,10 +16,7 @@ from pathlib import Path
 
 from hoist_mj import __version__
 from hoist_mj.cli import dataset_cmd, detectors_cmd, diagnose_cmd
-from hoist_mj.cli.common import (
-    EXIT_INTERRUPTED,
-    EXIT_WARNINGS,  # noqa: F401 (the names the command modules used to import from here)
-)
+from hoist_mj.cli.common import EXIT_INTERRUPTED
 from hoist_mj.cli.common import common_args as _common
 from hoist_mj.cli.common import controller_names as _controller_names
 from hoist_mj.cli.common import dump as _dump
@@ -461,15 +458,12 @@ def _run_command(argv) -> int:
     try:
         # Building the parser imports every command's module (scipy among them: seconds on a loaded machine).
         parser = build_parser()
-    except KeyboardInterrupt:
-        print("hoist-mj: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    except Exception as exc:
-        if not is_disguised_interrupt(exc):  # an extension module's init turns Ctrl-C into ImportError
+    except (KeyboardInterrupt, Exception) as exc:
+        if not is_disguised_interrupt(exc):
             raise
-        print("hoist-mj: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return _interrupted("hoist-mj")
     args = parser.parse_args(argv)
+    command = f"hoist-mj {args.command}"
     try:
         if COMMANDS[args.command][2] is not None:
             # Every command writing into an --out folder: a path that cannot be one is refused before anything.
@@ -480,30 +474,27 @@ def _run_command(argv) -> int:
             import_mujoco_without_gl()
         code = args.func(args)
         if interrupted() and code != EXIT_INTERRUPTED:  # noted, and swallowed before the command could see it
-            raise KeyboardInterrupt
+            return _interrupted(command)
         return code
-    except UserError as exc:
-        # The known family (hoist_mj.errors): the message says what to change.
-        print(f"hoist-mj {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except OSError as exc:
-        # The machine refused (disk full, permission, a path that is a file): not a bug of ours.
-        print(f"hoist-mj {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"hoist-mj {args.command}: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    except Exception as exc:
+    except (KeyboardInterrupt, Exception) as exc:
         if is_disguised_interrupt(exc):
-            # A Ctrl-C that the call it landed in turned into another error (``import mujoco``: ImportError).
-            print(f"hoist-mj {args.command}: interrupted", file=sys.stderr)
-            return EXIT_INTERRUPTED
+            # Ctrl-C, or an error the call it landed in made of it (``import mujoco``: ImportError).
+            return _interrupted(command)
+        if isinstance(exc, UserError | OSError):
+            # The known family (hoist_mj.errors: the message says what to change), or the machine refused
+            # (disk full, permission, a path that is a file): not a bug of ours.
+            print(f"{command}: error: {exc}", file=sys.stderr)
+            return 2
         # Anything else is a bug: show where it happened.
-        print(f"hoist-mj {args.command}: internal error, please report it with the traceback below "
-              f"(hoist-mj {__version__})", file=sys.stderr)
+        print(f"{command}: internal error, please report it with the traceback below (hoist-mj {__version__})",
+              file=sys.stderr)
         traceback.print_exc()
         return 1
 
+
+def _interrupted(command: str) -> int:
+    print(f"{command}: interrupted", file=sys.stderr)
+    return EXIT_INTERRUPTED
 
 if __name__ == "__main__":
     sys.exit(main())
