@@ -91,7 +91,7 @@ def score(shafts: list[dict], gates) -> dict:
     from hoist_mj.studies.diagnosis import gaps
     from hoist_mj.studies.diagnosis.scoring import summarise
     from hoist_mj.studies.diagnosis.shafts import LOCAL_KINDS
-    from hoist_mj.studies.diagnosis.validation import _at_least
+    from hoist_mj.studies.diagnosis.validation import target_population
 
     out = {}
     for mode in MODES:
@@ -102,7 +102,7 @@ def score(shafts: list[dict], gates) -> dict:
             found.sort(key=lambda f: f.position)
             rows.append({"truth": s["truth"], "found": found, "seed": s["seed"], "contact_lost": s["contact_lost"]})
         every = summarise(rows, mode == "strokes", LOCAL_KINDS)
-        target = summarise(_at_least(rows, 0.005), mode == "strokes", LOCAL_KINDS)
+        target = summarise(target_population(rows), mode == "strokes", LOCAL_KINDS)
         g20, gall = target["per_kind"]["gap"], every["per_kind"]["gap"]
         out[mode] = {
             "joints_20mm_true": g20["true"], "joints_20mm_found": round(g20["recall"] * g20["true"]),
@@ -132,6 +132,7 @@ def detail(shafts: list[dict], gates) -> str:
     and the true joints >= 20 mm missed at ``gates``."""
     from hoist_mj.studies.diagnosis import gaps
     from hoist_mj.studies.diagnosis.scoring import main_size, match
+    from hoist_mj.studies.diagnosis.validation import TARGET_GAP_WIDTH
 
     out = []
     for mode in MODES:
@@ -156,7 +157,7 @@ def detail(shafts: list[dict], gates) -> str:
                     out.append(f"  seed {s['seed']} ({s['controller']}) {label}: {what}: "
                                f"{_describe(f, s['truth'])}")
             for t in new["missed"]:
-                if t.kind == "gap" and main_size(t) >= 0.020:
+                if t.kind == "gap" and main_size(t) >= TARGET_GAP_WIDTH:
                     out.append(f"  seed {s['seed']} ({s['controller']}) missed: true joint {1e3 * main_size(t):.1f} "
                                f"mm on {t.side} at {t.position:.2f} m")
     return "\n".join(out)

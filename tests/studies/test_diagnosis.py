@@ -230,6 +230,22 @@ def test_matching_pairs_nearest_on_the_same_guide():
     assert s["per_kind"]["step"]["size_error_median"] == pytest.approx(0.02)
 
 
+def test_the_target_population_is_shape_faults_of_5_mm_and_joints_of_20_mm_and_more():
+    from hoist_mj.model.faults import Gap, Step
+    from hoist_mj.studies.diagnosis.validation import TARGET_GAP_WIDTH, TARGET_SHAPE_SIZE, target_population
+
+    assert (TARGET_SHAPE_SIZE, TARGET_GAP_WIDTH) == (0.005, 0.020)  # issue 17's, in m
+    truth = [Step(side="A", position=10.0, height=0.005), Step(side="A", position=20.0, height=-0.003),
+             Gap(side="B", position=30.0, width=0.020), Gap(side="B", position=40.0, width=0.015)]
+    found = [_found("step", "A", 10.0, height=0.005), _found("step", "A", 20.0, height=-0.003),  # matched
+             _found("gap", "B", 30.0, width=0.021), _found("gap", "B", 40.0, width=0.016),
+             _found("step", "B", 50.0, height=0.004), _found("step", "B", 60.0, height=0.006)]  # false
+    (row,) = target_population([{"truth": truth, "found": found, "seed": 0}])
+    assert row["truth"] == [truth[0], truth[2]]  # the 3 mm step and the 15 mm joint are below the targets
+    # Found faults matched to those two, and the false 4 mm step, are left out; the false 6 mm step counts.
+    assert [f.position for f in row["found"]] == [10.0, 30.0, 60.0]
+
+
 def test_detector_is_a_callable_from_a_record_to_faults(example):
     cfg, rec, _ = example
     short = rec.slice(0, 9000)  # the first 9 s: the step at 20 m and the bump at 34 m

@@ -264,11 +264,12 @@ def parse_value(path: tuple[str, ...], value: Any, leaf: Leaf) -> Any:
             if not _is_number(w) or not _number_ok(float(w), "nonnegative"):
                 raise ParameterError(f"{dotted(path)}.{k} = {w!r} is invalid: allowed a weight, a number >= 0")
             weights[k] = float(w)
-    if sum(weights.values()) <= 0:
+    total = sum(weights.values())
+    if total <= 0:
         raise ParameterError(f"{dotted(path)} = {value!r}: the weights sum to zero; allowed weights >= 0 with a "
                              "positive sum")
-    if not math.isfinite(sum(weights.values())):  # the draw divides by the sum: inf would draw one name only
-        raise ParameterError(f"{dotted(path)} = {value!r}: the weights sum to {sum(weights.values())}; allowed "
+    if not math.isfinite(total):  # the draw divides by the sum: inf would draw one name only
+        raise ParameterError(f"{dotted(path)} = {value!r}: the weights sum to {total}; allowed "
                              "weights >= 0 with a finite positive sum (only their ratios matter)")
     return weights
 

@@ -63,6 +63,10 @@ LEVEL_MIN = 2.3
 TOP_MIN = 5.0
 RATIO_MAX = 1.5
 RATIO_SLACK = 2.0
+#: A joint's confidence rises from 0 at this fraction of the sum gate (a joint just past the gate is not
+#: certain: 0.63 at 8 sigmas) and closes on 1 with an e-folding of this many robust sigmas.
+CONFIDENCE_FROM = 0.75
+CONFIDENCE_SIGMAS = 2.0
 #: Candidates on opposite guides this close (m) are one rattle; the stronger stands only at this ratio.
 RATTLE = 0.1
 ONE_SIDED = 1.2
@@ -198,7 +202,8 @@ def find_gaps(record, ch, hoist, found: list[tuple[Template, str]], lo: float, h
             # The knock comes at the far edge: the joint starts one width below it.
             position = 0.5 * (z + float(zb[j])) - width
             significance = float(qt[k] + qb[j])
-            conf = float(1.0 - np.exp(-max(significance - 0.75 * gates.threshold, 0.0) / 2.0))
+            conf = float(1.0 - np.exp(-max(significance - CONFIDENCE_FROM * gates.threshold, 0.0)
+                                      / CONFIDENCE_SIGMAS))
             out.append(found_from_template(Template("gap", position, 0.0, width), side, conf,
                                            {"significance": round(significance, 2),
                                             "knock_top_sigma": round(float(qt[k]), 2),

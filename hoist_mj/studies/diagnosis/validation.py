@@ -152,8 +152,9 @@ def run_validation(n_shafts: int, first_seed: int = 0, spec: ShaftSpec | None = 
         out["modes"][mode] = {
             "all": summarise(rows, mode == "strokes", LOCAL_KINDS),
             "no_contact_loss": summarise([r for r in rows if not r["contact_lost"]], mode == "strokes", LOCAL_KINDS),
-            "at_least_5mm": summarise(_at_least(rows, 0.005), mode == "strokes", LOCAL_KINDS),
-            "shapes_at_least_5mm": summarise(_at_least(_without_gaps(rows), 0.005), mode == "strokes", LOCAL_KINDS),
+            "at_least_5mm": summarise(target_population(rows), mode == "strokes", LOCAL_KINDS),
+            "shapes_at_least_5mm": summarise(target_population(_without_gaps(rows)), mode == "strokes",
+                                             LOCAL_KINDS),
             "diagnose_wall_time_s": {"mean": float(np.mean(timing[mode])), "max": float(np.max(timing[mode]))},
         }
     return out
@@ -165,14 +166,21 @@ def _without_gaps(rows: list[dict]) -> list[dict]:
              "found": [f for f in r["found"] if f.kind != "gap"]} for r in rows]
 
 
-def _at_least(rows: list[dict], size: float) -> list[dict]:
-    """Rows restricted to the target's population: true steps, bumps, ramps and bends of ``size`` and more
-    (gaps of 20 mm and more); a found fault matched to a smaller true fault, or unmatched and itself
-    smaller (a gap: narrower), is left out rather than counted false (docs/diagnosis.md, "Scoring")."""
+#: Issue 17's targets hold for steps, bumps, ramps and bends of this size and more (m) ...
+TARGET_SHAPE_SIZE = 0.005
+#: ... and for open joints of this width and wider (m).
+TARGET_GAP_WIDTH = 0.020
+
+
+def target_population(rows: list[dict]) -> list[dict]:
+    """Rows restricted to the target's population: true steps, bumps, ramps and bends of
+    :data:`TARGET_SHAPE_SIZE` and more, gaps of :data:`TARGET_GAP_WIDTH` and more; a found fault matched to a
+    smaller true fault, or unmatched and itself smaller (a gap: narrower), is left out rather than counted
+    false (docs/diagnosis.md, "Scoring")."""
     from hoist_mj.studies.diagnosis.scoring import main_size, match
 
     def limit(kind):
-        return 0.020 if kind == "gap" else size
+        return TARGET_GAP_WIDTH if kind == "gap" else TARGET_SHAPE_SIZE
 
     out = []
     for r in rows:

@@ -96,8 +96,6 @@ def write_csv(path: Path, header: list[str], rows: Iterable[list[str]]) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
-
-
 class RowAppender:
     """The streaming ``results.csv``: one whole CSV line per row (:class:`hoist_mj.io_safe.AppendStream`)."""
 
