@@ -3,6 +3,7 @@ failed case and went on."""
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import json
 import os
@@ -167,6 +168,7 @@ print("ran to the end")
 @pytest.mark.slow
 def test_a_ctrl_c_a_destructor_swallows_during_a_command_exits_130_with_one_line():
     code = _SWALLOWED + '''
+import contextlib
 import importlib
 cli_main = importlib.import_module("hoist_mj.cli.main")
 
@@ -302,3 +304,73 @@ def test_nested_blocks_keep_the_outer_note_and_put_the_handler_back():
         raise_if_noted()  # outside every block: nothing to raise
     finally:
         signal.signal(signal.SIGINT, inherited)
+
+
+
+def _caused_by_ctrl_c(exc: BaseException) -> BaseException:
+    exc.__cause__ = KeyboardInterrupt()
+    return exc
+
+
+def _ending_cases():
+    from hoist_mj.errors import ParameterError
+
+    return [
+        (KeyboardInterrupt(), 130, ["hoist-mj simulate: interrupted"]),
+        (_caused_by_ctrl_c(ImportError("initialization failed")), 130, ["hoist-mj simulate: interrupted"]),
+        # A write the Ctrl-C cut short is the interruption, not a refusal or a bug.
+        (_caused_by_ctrl_c(OSError(28, "No space left on device")), 130, ["hoist-mj simulate: interrupted"]),
+        (_caused_by_ctrl_c(RuntimeError("half done")), 130, ["hoist-mj simulate: interrupted"]),
+        (OSError(28, "No space left on device"), 2, ["hoist-mj simulate: error: [Errno 28] No space left on device"]),
+        (ParameterError("--x 0 is invalid"), 2, ["hoist-mj simulate: error: --x 0 is invalid"]),
+        (SystemExit(5), None, None),  # not an error of the command's: it goes through (argparse, --help)
+        (RuntimeError("a bug"), 1, None),
+    ]
+
+
+@pytest.mark.parametrize("case", range(len(_ending_cases())),
+                         ids=["ctrl-c", "disguised import", "disguised full disk", "disguised bug", "full disk",
+                              "bad parameter", "exit", "bug"])
+def test_the_command_lines_one_handler_sorts_every_ending(monkeypatch, capsys, case):
+    raised, code, lines = _ending_cases()[case]
+    cli_main = importlib.import_module("hoist_mj.cli.main")
+
+    def command(args):
+        raise raised
+
+    monkeypatch.setitem(cli_main.COMMANDS, "simulate", (command,) + cli_main.COMMANDS["simulate"][1:])
+    if isinstance(raised, SystemExit):
+        with pytest.raises(SystemExit):
+            cli_main.main(["simulate"])
+        return
+    assert cli_main.main(["simulate"]) == code
+    err = capsys.readouterr().err
+    if lines is not None:
+        assert err.splitlines() == lines
+    else:  # a bug: its one-line heading, then the traceback
+        assert err.startswith("hoist-mj simulate: internal error, please report it") and "Traceback" in err
+        assert "RuntimeError: a bug" in err
+
+
+@pytest.mark.slow
+def test_ctrl_c_twice_is_still_one_line_and_status_130(tmp_path):
+    """An impatient user presses Ctrl-C again while the command stops: the second one may land after the
+    command returned (the interpreter then exits by SIGINT, which a shell also reads as 130), never a
+    traceback or a second message."""
+    script = Path(sys.executable).with_name("hoist-mj")
+    if not script.is_file():
+        pytest.skip("no hoist-mj console script next to this Python")
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("[scenario]\nduration = 60.0\n")
+    proc = subprocess.Popen([str(script), "simulate", "--config", str(cfg), "--out", str(tmp_path / "o")],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    time.sleep(2.5)
+    proc.send_signal(signal.SIGINT)
+    time.sleep(0.05)
+    with contextlib.suppress(ProcessLookupError):
+        proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode in (130, -signal.SIGINT), stderr
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].endswith(": interrupted") and "Traceback" not in stderr, stderr
