@@ -79,6 +79,20 @@ from hoist_mj.params import Config, load_config
 from hoist_mj.sim import prototype
 
 
+def _rounds(runs: dict[str, Callable[[], object]], repeat: int) -> dict[str, list[float]]:
+    """Wall time (s) of every run in each of ``repeat`` interleaved rounds, after one warm-up call each (kernels,
+    caches): each round sees the same machine load, so ratios of the same round compare like with like."""
+    for fn in runs.values():
+        fn()
+    times: dict[str, list[float]] = {name: [] for name in runs}
+    for _ in range(repeat):
+        for name, fn in runs.items():
+            t0 = time.perf_counter()
+            fn()
+            times[name].append(time.perf_counter() - t0)
+    return times
+
+
 def _best(fn: Callable[[], None], repeat: int) -> float:
     best = float("inf")
     for _ in range(repeat):
@@ -176,14 +190,7 @@ def bench_cosim(cfg: Config, repeat: int) -> dict:
         "analytic_pid": lambda: cosim.run(cfg, controllers.make("pid", cfg), analytic),
         "analytic_skyhook": lambda: cosim.run(cfg, controllers.make("skyhook", cfg), analytic),
     }
-    for fn in runs.values():  # compile / load the kernels, warm the caches
-        fn()
-    times: dict[str, list[float]] = {name: [] for name in runs}
-    for _ in range(repeat):  # interleaved: each round sees the same machine load
-        for name, fn in runs.items():
-            t0 = time.perf_counter()
-            fn()
-            times[name].append(time.perf_counter() - t0)
+    times = _rounds(runs, repeat)
     best = {name: min(ts) for name, ts in times.items()}
 
     def median_ratio(name: str) -> float:  # of the per-round ratios: robust to load drifting between rounds
@@ -268,10 +275,13 @@ def bench_recording(cfg: Config, repeat: int) -> dict:
         def run_and_record() -> None:
             write_recording({"fuzzy_skyhook": cosim.run(cfg, ctl, plant)}, cfg, f"{tmp}/run.rrd")
 
-        # Measured side by side, alternating, so both see the same machine load.
-        alone = _best(lambda: cosim.run(cfg, ctl, plant), repeat)
-        recorded = _best(run_and_record, repeat)
-    return {"recording_run_wall_s": recorded, "recording_overhead": recorded / alone - 1.0}
+        # In interleaved rounds, so both see the same machine load (measured one after the other, as before, the
+        # same code gave +25 % in one whole run and +65-70 % in two later ones; interleaved, three runs: +22-34 %).
+        times = _rounds({"alone": lambda: cosim.run(cfg, ctl, plant), "recorded": run_and_record}, repeat)
+    alone, recorded = min(times["alone"]), min(times["recorded"])
+    return {"recording_run_wall_s": recorded, "recording_overhead": recorded / alone - 1.0,
+            "recording_overhead_median_of_rounds": float(np.median(np.array(times["recorded"])
+                                                                   / np.array(times["alone"])) - 1.0)}
 
 
 def _script_module(name: str):
@@ -349,14 +359,7 @@ def bench_env(cfg: Config, repeat: int) -> dict:
         runs["policy"] = lambda: cosim.run(cfg, policy, plant)
     except FileNotFoundError:
         policy = None
-    for fn in runs.values():  # kernels, baselines, plants built
-        fn()
-    times: dict[str, list[float]] = {name: [] for name in runs}
-    for _ in range(repeat):
-        for name, fn in runs.items():
-            t0 = time.perf_counter()
-            fn()
-            times[name].append(time.perf_counter() - t0)
+    times = _rounds(runs, repeat)  # the warm-up builds the kernels, baselines and plants
     best = {name: min(ts) for name, ts in times.items()}
     n = cfg.scenario.n_ticks + 1
     out = {"env_steps_per_s": n / best["env"], "env_made_steps_per_s": n / best["made"],
